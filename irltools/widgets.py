@@ -86,6 +86,7 @@ __all__ = [
     "precompute",
     "render",
     "static",
+    "tight_image",
 ]
 
 FRAMES_ENV = "IRL_PANEL_FRAMES"  # "1": panel() also precomputes the rendered book's frames
@@ -220,6 +221,40 @@ def _as_figure(result: Any, before: set[int]) -> Figure:
     )
 
 
+def tight_image(fig: Figure) -> Any:
+    """The figure drawn once, cropped to its tight bounding box, as an RGBA ``PIL.Image``.
+
+    The picture ``savefig(..., bbox_inches="tight")`` makes, at the figure's resolution,
+    for about half the cost: ``savefig`` draws a figure twice to crop it (once to measure,
+    once to print), this draws it once and crops the canvas, padding it with the figure's
+    background where the margin (``savefig.pad_inches``) reaches past the canvas. Where an
+    artist itself lies outside the canvas (so that one drawing cannot show it), it falls back
+    to ``savefig``.
+    """
+    import numpy as np
+    from PIL import Image
+
+    fig.canvas.draw()
+    box = fig.get_tightbbox(fig.canvas.get_renderer())
+    pixels = np.asarray(fig.canvas.buffer_rgba())
+    height, width = pixels.shape[:2]
+    dpi = fig.dpi
+    x0, y0, x1, y1 = (box.extents * dpi).tolist()
+    if x0 < -0.5 or y0 < -0.5 or x1 > width + 0.5 or y1 > height + 0.5:
+        buf = io.BytesIO()
+        fig.savefig(buf, format="png", bbox_inches="tight")
+        return Image.open(io.BytesIO(buf.getvalue())).convert("RGBA")
+    pad = float(plt.rcParams["savefig.pad_inches"]) * dpi
+    left, right = int(np.floor(x0 - pad)), int(np.ceil(x1 + pad))
+    top, bottom = height - int(np.ceil(y1 + pad)), height - int(np.floor(y0 - pad))
+    background = np.round(np.asarray(fig.get_facecolor()) * 255).astype(np.uint8)
+    out = np.empty((bottom - top, right - left, 4), dtype=np.uint8)
+    out[...] = background
+    r0, r1, c0, c1 = max(top, 0), min(bottom, height), max(left, 0), min(right, width)
+    out[r0 - top : r1 - top, c0 - left : c1 - left] = pixels[r0:r1, c0:c1]
+    return Image.fromarray(out)
+
+
 def make_control(name: str, spec: Any, value: Any) -> Any:
     """An ``ipywidgets`` control for one spec, starting at ``value`` (None for fixed ones)."""
     import ipywidgets as widgets
@@ -305,7 +340,7 @@ def render(
             "metadata": {},
         }
     buf = io.BytesIO()
-    fig.savefig(buf, format="png", bbox_inches="tight")
+    tight_image(fig).save(buf, format="PNG")
     width, height = fig.get_size_inches()
     for num in set(plt.get_fignums()) - before:
         plt.close(num)
@@ -487,9 +522,7 @@ def _png(fig: Figure, colors: int = 256) -> tuple[bytes, tuple[int, int]]:
     import numpy as np
     from PIL import Image
 
-    buf = io.BytesIO()
-    fig.savefig(buf, format="png", bbox_inches="tight")
-    image = Image.open(io.BytesIO(buf.getvalue())).convert("RGBA")
+    image = tight_image(fig)
     flat = Image.new("RGBA", image.size, "white")
     flat.alpha_composite(image)
     rgb = flat.convert("RGB")

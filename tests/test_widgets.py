@@ -16,7 +16,7 @@ import numpy as np
 import pytest
 from matplotlib.figure import Figure
 
-from irltools.widgets import defaults, fixed, panel, precompute, render, static
+from irltools.widgets import defaults, fixed, panel, precompute, render, static, tight_image
 
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
 
@@ -239,7 +239,7 @@ def test_the_default_frame_is_what_the_plotting_function_draws():
     b = precompute(f, **CONTROLS)
     fig = static(f, **CONTROLS)
     buf = io.BytesIO()
-    fig.savefig(buf, format="png", bbox_inches="tight")
+    tight_image(fig).save(buf, format="PNG")  # = savefig(bbox_inches="tight"), tested below
     drawn, frame = _pixels(buf.getvalue()), _pixels(b.frames[b.views[b.settings[0]][1]])
     assert frame.shape == drawn.shape
     assert np.abs(frame - drawn).mean() < 0.5  # the palette PNG is the same picture
@@ -321,3 +321,51 @@ def test_panel_carries_the_book_html_only_when_frames_are_requested(monkeypatch)
     monkeypatch.setenv("IRL_PANEL_FRAMES", "0")
     assert panel(f, size=(2, 4, 1)).book is None
     assert panel(f, size=(2, 4, 1), frames=True).book is not None
+
+
+# ------------------------------------------------------------------ one-draw cropping
+def _savefig_tight(fig):
+    import io
+
+    from PIL import Image
+
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", bbox_inches="tight")
+    return np.asarray(Image.open(io.BytesIO(buf.getvalue())).convert("RGBA")).astype(int)
+
+
+@pytest.mark.parametrize("layout", [None, "constrained"])
+def test_tight_image_is_the_picture_savefig_tight_makes(layout):
+    """One draw, cropped: the same picture as savefig's two draws, within a pixel of margin."""
+    fig, axes = plt.subplots(1, 2, figsize=(6, 3), layout=layout)
+    for ax in axes:
+        ax.imshow(np.random.default_rng(0).random((6, 6)))
+        ax.set_title("a title")
+        ax.set_xlabel("a label")
+    ours = np.asarray(tight_image(fig)).astype(int)
+    ref = _savefig_tight(fig)
+    plt.close(fig)
+    assert abs(ours.shape[0] - ref.shape[0]) <= 2 and abs(ours.shape[1] - ref.shape[1]) <= 2
+    # the best alignment (the two crops may start a pixel apart) matches pixel for pixel
+    h, w = min(ours.shape[0], ref.shape[0]) - 2, min(ours.shape[1], ref.shape[1]) - 2
+    best = min(
+        np.abs(ours[i : i + h, j : j + w] - ref[k : k + h, m : m + w]).mean()
+        for i in range(3)
+        for j in range(3)
+        for k in range(3)
+        for m in range(3)
+    )
+    assert best < 3.0  # mean absolute difference of a few levels of 255 (a wrong crop: ~30)
+    assert (ours[0, 0] == [255, 255, 255, 255]).all()  # the margin is the white background
+
+
+def test_tight_image_falls_back_when_an_artist_is_outside_the_canvas():
+    fig, ax = plt.subplots(figsize=(3, 2))
+    ax.plot([0, 1], [0, 1], label="a line")
+    ax.legend(loc="upper left", bbox_to_anchor=(1.3, 1.0))  # well to the right of the figure
+    width_px = fig.get_size_inches()[0] * fig.dpi
+    ours = np.asarray(tight_image(fig))
+    ref = _savefig_tight(fig)
+    plt.close(fig)
+    assert ours.shape[1] > width_px  # the legend was kept, not cut off at the canvas edge
+    assert ours.shape == ref.shape
