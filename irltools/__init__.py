@@ -14,7 +14,7 @@ module                    chapter
 :mod:`irltools.maxent`    4, 5 — the backward and forward passes, MaxEnt IRL
 :mod:`irltools.gradcheck` 4, 5, 8 — central finite differences (gradient checks)
 :mod:`irltools.envs`      5 — Gymnasium toy-text environments as tabular MDPs
-:mod:`irltools.metrics`   6 — EVD, reward correlation, policy agreement
+:mod:`irltools.metrics`   6 — EVD, reward correlation, policy agreement, horizon value
 :mod:`irltools.cloning`   6 — tabular behaviour cloning
 :mod:`irltools.sampling`  7 — importance-sampled MaxEnt
 :mod:`irltools.deep`      8 — Deep MaxEnt IRL (PyTorch)
@@ -79,6 +79,7 @@ from irltools.metrics import (
     exact_mean,
     expected_value_difference,
     expected_value_difference_of_policy,
+    horizon_value,
     policy_agreement,
     read_evd_csv,
     reward_correlation,
@@ -211,6 +212,7 @@ __all__ = [
     "greedy_policy",
     "grid_moves",
     "gridworld",
+    "horizon_value",
     "importance_estimate",
     "load_demonstrations",
     "log_likelihood",

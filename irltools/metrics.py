@@ -18,6 +18,9 @@ Three measures, from the most to the least faithful to what IRL is for:
 * the **reward correlation**: Pearson correlation of true and learned state rewards, which
   ignores the constant shift (and the positive scale) that the data cannot identify;
 * the **policy agreement** between two policies.
+
+A policy that is defined only for the ``T`` steps of a demonstration (MaxEnt's soft ``π_t``)
+is scored by its discounted value over those steps, :func:`horizon_value`.
 """
 
 from __future__ import annotations
@@ -34,6 +37,7 @@ from irltools._validate import (
     check_choice,
     check_finite_array,
     check_gamma,
+    check_horizon,
     check_mdp,
     check_nonnegative,
     check_p0,
@@ -41,6 +45,7 @@ from irltools._validate import (
     check_reward,
     float_array,
 )
+from irltools.maxent import BackwardPass, forward_pass
 from irltools.mdp import TabularMDP
 from irltools.planning import policy_evaluation, value_iteration
 
@@ -48,6 +53,7 @@ __all__ = [
     "exact_mean",
     "expected_value_difference",
     "expected_value_difference_of_policy",
+    "horizon_value",
     "policy_agreement",
     "read_evd_csv",
     "reward_correlation",
@@ -185,6 +191,80 @@ def expected_value_difference(
     pi_true = value_iteration(mdp, r, gamma).policy
     pi_hat = value_iteration(mdp, r_hat, gamma).policy
     return _evd_from_policies(mdp, r, pi_true, pi_hat, gamma, per_state, p0)
+
+
+def horizon_value(
+    mdp: TabularMDP,
+    reward: np.ndarray,
+    policy: np.ndarray | BackwardPass,
+    horizon: int,
+    gamma: float,
+    *,
+    p0: np.ndarray | None = None,
+) -> float:
+    r"""Discounted value of a policy over the ``T`` states of a trajectory.
+
+    .. math::
+
+       V^{π}_{r,T} = \mathbb{E}\Big[\sum_{t=0}^{T-1} γ^t r(s_t)\Big]
+                   = \sum_{t=0}^{T-1} γ^t \sum_s D_t(s)\, r(s),
+
+    with ``s_0 ~ p0``, ``a_t ~ π_t(· | s_t)``, ``s_{t+1} ~ P(· | s_t, a_t)`` and ``D_t`` the
+    state distribution at step ``t`` of :func:`~irltools.maxent.forward_pass`. For a
+    stationary policy it is :func:`~irltools.planning.policy_evaluation` truncated after
+    ``T`` states: the two differ by at most ``γ^T max_s |r(s)| / (1 − γ)``.
+
+    Implements book equation ``eq-horizon-value`` (chapter 6).
+
+    Parameters
+    ----------
+    mdp : TabularMDP
+    reward : ndarray, shape (S,)
+        The state reward the policy is judged by (for an EVD: the true reward).
+    policy : ndarray, shape (S, A) or (T−1, S, A), int array (S,), or BackwardPass
+        A stationary ``π(a | s)``, a time-indexed ``π_t(a | s)`` for ``t = 0 … T−2``, or the
+        soft policy of a :func:`~irltools.maxent.backward_pass` of horizon ``T`` on ``mdp``.
+    horizon : int
+        ``T``, the number of states (``T − 1`` decisions).
+    gamma : float in [0, 1]
+        Discount; ``1`` gives the expected undiscounted return ``Σ_s D(s) r(s)``.
+    p0 : ndarray, shape (S,), optional
+        Start distribution (default ``mdp.p0``).
+
+    Returns
+    -------
+    float
+
+    Raises
+    ------
+    ValueError
+        If the reward, policy, horizon or ``p0`` does not fit ``mdp`` (a time-indexed policy
+        needs ``T − 1`` steps, a backward pass the same horizon and model), or ``gamma`` is
+        outside ``[0, 1]``.
+    TypeError
+        If ``mdp`` is not a :class:`TabularMDP` or ``horizon`` not an integer.
+
+    Examples
+    --------
+    >>> from irltools.worlds import gridworld
+    >>> mdp = gridworld(1)  # one state: every step collects r = 1
+    >>> horizon_value(mdp, np.ones(1), np.full((1, 5), 0.2), 3, 0.5)  # 1 + 0.5 + 0.25
+    1.75
+    """
+    mdp = check_mdp(mdp)
+    r = check_reward(mdp, reward)
+    gamma = check_gamma(gamma, allow_one=True)
+    T = check_horizon(horizon, mdp, what="the visitation D_t")
+    if isinstance(policy, BackwardPass):
+        if policy.mdp is not mdp:
+            raise ValueError("policy is a backward pass computed for another MDP than mdp")
+        if policy.horizon != T:
+            raise ValueError(
+                f"policy is a backward pass of horizon {policy.horizon}, but horizon={T}"
+            )
+    D_t = forward_pass(mdp, policy, T, p0=p0).per_step  # (T, S); checks policy and p0
+    discounts = gamma ** np.arange(D_t.shape[0], dtype=float)  # γ^t, t = 0 … T−1
+    return float(discounts @ D_t @ r)
 
 
 def reward_correlation(r_true: np.ndarray, r_learned: np.ndarray) -> float:
