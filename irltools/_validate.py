@@ -382,6 +382,58 @@ class NonFiniteError(ValueError):
     """
 
 
-def diverged(fit: str, step: str, advice: str) -> FloatingPointError:
-    """The error of a fit whose iterate stopped being finite."""
+class OutOfRangeError(NonFiniteError):
+    """A finite reward whose log partition function can leave the range of float64.
+
+    Raised by :func:`check_log_partition_range`; ``bound`` is the bound it exceeded.
+    """
+
+    def __init__(self, message: str, bound: float) -> None:
+        super().__init__(message)
+        self.bound = bound
+
+
+LOG_PARTITION_LIMIT = 1e300
+"""Largest accepted bound ``T · (max |r| + log A)`` on ``|log Z|`` (float64 ends near 1.8e308)."""
+
+
+def check_log_partition_range(
+    reward: np.ndarray, horizon: int, n_actions: int, name: str = "reward"
+) -> None:
+    """Refuse a reward whose ``log Z`` over ``horizon`` states can leave the range of float64.
+
+    ``|V_t(s)| ≤ T · (max_s |r(s)| + log A)`` for every step of the backward pass (of either
+    model), and the same bounds ``log Z`` of the trajectory-level model, which the sampled
+    ``log Ẑ`` estimates (its largest log importance weight is of that size). The exact passes
+    and every fit apply this one rule, so a fit refuses an iterate exactly when the passes
+    would refuse its reward.
+
+    Raises
+    ------
+    OutOfRangeError
+        If the bound reaches :data:`LOG_PARTITION_LIMIT` (or is not a number).
+    """
+    bound = horizon * (float(np.max(np.abs(reward))) + float(np.log(n_actions)))
+    if not bound < LOG_PARTITION_LIMIT:
+        raise OutOfRangeError(
+            f"{name} is too large for horizon={horizon}: log Z can reach "
+            f"T · (max |{name}| + log A) = {bound:.3g}, beyond the range of float64; "
+            f"scale the {name} down",
+            bound,
+        )
+
+
+def diverged(
+    fit: str, step: str, advice: str, cause: BaseException | None = None
+) -> FloatingPointError:
+    """The error of a fit whose iterate stopped being finite or left the range of float64.
+
+    ``cause`` is the :class:`NonFiniteError` that stopped the fit; an :class:`OutOfRangeError`
+    (a finite iterate whose ``log Z`` can overflow) is named as such, with its bound.
+    """
+    if isinstance(cause, OutOfRangeError):
+        return FloatingPointError(
+            f"{fit}: the iterate left the range of float64 at {step} (log Z can reach "
+            f"T · (max |r| + log A) = {cause.bound:.3g}); {advice}"
+        )
     return FloatingPointError(f"{fit}: the iterate stopped being finite at {step}; {advice}")

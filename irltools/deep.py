@@ -54,10 +54,12 @@ import numpy as np
 
 from irltools._validate import (
     NonFiniteError,
+    OutOfRangeError,
     check_demos,
     check_finite_array,
     check_horizon,
     check_int,
+    check_log_partition_range,
     check_mdp,
     check_nonnegative,
     check_positive,
@@ -520,6 +522,16 @@ def deep_maxent_irl(
     -------
     DeepMaxEntResult
 
+    Raises
+    ------
+    FloatingPointError
+        If an Adam step diverges (the message names the step and ``lr``): a parameter or the
+        reward stops being finite, or the reward of a step (the returned one included) leaves
+        the range of the passes, ``T · (max_s |r_ψ(s)| + log A) ≥ 10³⁰⁰``, the rule of every
+        fit (:func:`irltools.sampling.sampled_maxent_irl` explains it).
+    ValueError
+        For a bad argument, or a given ``network`` whose reward is already beyond that range.
+
     Notes
     -----
     The defaults are the book's recipe (chapter 8): a weak prior (``λ = 10⁻³``), a step size of
@@ -577,7 +589,7 @@ def deep_maxent_irl(
     n_done = 0
     for it in range(int(n_iters)):
         opt.zero_grad()
-        r = _reward_tensor(network, X)
+        r = _fit_reward(mdp, network, X, T, "deep_maxent_irl", it, lr)
         if n_val:
             r_np = r.detach().numpy()
             D, ll, bp = _visitations(mdp, r_np, demos, T, causal, values=True)
@@ -648,7 +660,7 @@ def deep_maxent_irl(
     if n_val:
         network.load_state_dict(best_state)  # the network of the best held-out value
     network.eval()
-    reward = network_reward(network, (F - mean) / scale)
+    reward = _final_reward(mdp, network, (F - mean) / scale, T, "deep_maxent_irl", n_done, lr)
     reward.setflags(write=False)
     return DeepMaxEntResult(
         network=network,
@@ -668,6 +680,38 @@ def _check_step(params: list, fit: str, step: int, lr: float) -> None:
     torch = _torch()
     if not all(bool(torch.isfinite(p).all()) for p in params):
         raise diverged(fit, f"Adam step {step}", f"lower lr (lr={lr:g})")
+
+
+def _fit_reward(
+    mdp: TabularMDP, network: Any, X: Any, T: int, fit: str, step: int, lr: float
+) -> Any:
+    """The reward tensor of the network after ``step`` Adam steps, checked as an iterate.
+
+    Not finite, or out of the passes' range (``T · (max |r| + log A) ≥ 1e300``, the rule of
+    every fit): after a step, a diverged fit naming it; before the first, the ``network``.
+    """
+    try:
+        r = _reward_tensor(network, X)
+        check_log_partition_range(r.detach().numpy(), T, mdp.n_actions)
+    except NonFiniteError as exc:
+        if step > 0:
+            raise diverged(fit, f"Adam step {step}", f"lower lr (lr={lr:g})", exc) from None
+        if isinstance(exc, OutOfRangeError):
+            raise ValueError(f"network is too large before the first step: {exc}") from None
+        raise
+    return r
+
+
+def _final_reward(
+    mdp: TabularMDP, network: Any, inputs: np.ndarray, T: int, fit: str, step: int, lr: float
+) -> np.ndarray:
+    """The returned reward (the network in eval mode), checked as every iterate."""
+    try:
+        reward = network_reward(network, inputs)
+        check_log_partition_range(reward, T, mdp.n_actions)
+    except NonFiniteError as exc:
+        raise diverged(fit, f"Adam step {step}", f"lower lr (lr={lr:g})", exc) from None
+    return reward
 
 
 def _group_logsumexp_torch(values: Any, groups: np.ndarray, n_groups: int) -> Any:
@@ -898,6 +942,16 @@ def sampled_deep_maxent_irl(
         without the penalty), ``"ess"`` (mean Kish effective sample size over start states, as
         a fraction of ``n_samples``) and ``"grad_norm"`` (of the penalized loss).
 
+    Raises
+    ------
+    FloatingPointError
+        If an Adam step diverges (the message names the step and ``lr``): a parameter or the
+        reward stops being finite, or the reward of a step (the returned one included) leaves
+        the range of the passes, ``T · (max_s |r_ψ(s)| + log A) ≥ 10³⁰⁰``, the rule of every
+        fit (:func:`irltools.sampling.sampled_maxent_irl` explains it).
+    ValueError
+        For a bad argument, or a given ``network`` whose reward is already beyond that range.
+
     Notes
     -----
     On stochastic dynamics the estimator targets the trajectory-level model
@@ -930,7 +984,7 @@ def sampled_deep_maxent_irl(
         bar = tqdm(total=int(n_iters), desc="sampled Deep MaxEnt IRL")
     for it in range(int(n_iters)):
         opt.zero_grad()
-        r = _reward_tensor(network, X)
+        r = _fit_reward(mdp, network, X, T, "sampled_deep_maxent_irl", it, lr)
         r_np = r.detach().numpy()
         samples, log_q = _draw_samples(mdp, r_np, proposal, T, starts, rng)
         loss = deep_sampled_loss(r, demos, samples, log_q)
@@ -951,7 +1005,9 @@ def sampled_deep_maxent_irl(
     if bar is not None:
         bar.close()
     network.eval()
-    reward = network_reward(network, (F - mean) / scale)
+    reward = _final_reward(
+        mdp, network, (F - mean) / scale, T, "sampled_deep_maxent_irl", n_iters, lr
+    )
     reward.setflags(write=False)
     return DeepMaxEntResult(
         network=network,

@@ -73,6 +73,7 @@ from irltools._validate import (
     check_demos,
     check_horizon,
     check_int,
+    check_log_partition_range,
     check_mdp,
     check_nonnegative,
     check_p0,
@@ -127,12 +128,7 @@ def _backward(
     ``Q_t(s, a) = r(s) + log Σ_{s'} P(s'|s,a) e^{V_{t+1}(s')}`` (or ``+ Σ_{s'} P V_{t+1}``,
     causal), computed by :func:`irltools._kernels.soft_step`.
     """
-    bound = T * (float(np.max(np.abs(r))) + float(np.log(mdp.n_actions)))  # ≥ max_t |V_t|
-    if not bound < 1e300:
-        raise NonFiniteError(
-            f"reward is too large for horizon={T}: log Z can reach T · (max |reward| + log A) "
-            f"= {bound:.3g}, beyond the range of float64; scale the reward down"
-        )
+    check_log_partition_range(r, T, mdp.n_actions)  # T · (max |r| + log A) ≥ max_t |V_t|
     V = np.empty((T, mdp.n_states))
     V[-1] = r  # V_{T−1}(s) = r(s)
     pi = np.empty((T - 1, mdp.n_states, mdp.n_actions)) if store and T > 1 else None
@@ -732,7 +728,11 @@ def maxent_irl(
         finite.
     FloatingPointError
         If the iterate stops being finite (the message names the iteration and says which
-        parameter to lower, usually ``lr``): the fit never returns NaN.
+        parameter to lower, usually ``lr``): the fit never returns NaN. That includes an
+        iterate whose ``log Z`` could leave the range of float64,
+        ``T · (max_s |r(s)| + log A) ≥ 10³⁰⁰``, which the passes refuse at every iterate, the
+        last one included (the rule of every fit; see :func:`irltools.sampling.
+        sampled_maxent_irl`).
 
     Examples
     --------

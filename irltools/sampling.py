@@ -44,12 +44,14 @@ import numpy as np
 from irltools import _kernels
 from irltools._validate import (
     NonFiniteError,
+    OutOfRangeError,
     as_array,
     check_choice,
     check_demos,
     check_distribution,
     check_horizon,
     check_int,
+    check_log_partition_range,
     check_mdp,
     check_nonnegative,
     check_policy,
@@ -500,8 +502,30 @@ def sampled_maxent_irl(
 
     Raises
     ------
+    ValueError
+        For a bad argument (each is named), or an ``init`` whose reward is out of the range
+        below.
     FloatingPointError
-        If the iterate stops being finite (the message names the iteration and ``lr``).
+        If a step diverges (the message names the iteration and ``lr``): the iterate, the
+        sampled loss or its gradient stops being finite, or an iterate (the last one included)
+        leaves the range of float64 for ``log Z`` (see Notes).
+
+    Notes
+    -----
+    The range is the exact passes' own (:func:`irltools.maxent.backward_pass`):
+    ``T · (max_s |r(s)| + log A) < 10³⁰⁰``, a bound on ``|log Z|`` and so on the largest log
+    importance weight, which ``log Ẑ`` follows. Beyond it the sampled ``log Ẑ`` can overflow,
+    and the exact passes would refuse the reward: the sampled fit refuses it too, after every
+    step, so a finite but absurd step size (``lr=1e306``) fails at its first step, as in
+    :func:`irltools.maxent.maxent_irl`, instead of returning weights of ``10³⁰⁶``. A learning
+    rate that is merely too large (weights of ``10²⁰``) is refused by neither fit: float64
+    holds such weights and their ``log Z``, and an objective that grows without bound (the
+    causal dual of a few demonstrations of stochastic dynamics can) drives even L-BFGS there.
+
+    A collapse of the effective sample size is not treated as divergence: an ESS near 1 is
+    the variance of the estimator, not a numerical failure. It grows with the horizon and
+    with the sharpness of the reward (chapter 7), a fit with a sane ``lr`` can reach it, and
+    ``history["ess"]`` reports it.
     """
     mdp = check_mdp(mdp)
     rng = check_rng(rng)
@@ -538,11 +562,13 @@ def sampled_maxent_irl(
     m = np.zeros(K)
     v = np.zeros(K)
     beta1, beta2, eps = 0.9, 0.999, 1e-8
+    advice = f"lower lr (lr={lr:g})"
     for it in range(1, n_iters + 1):
         r = F @ w
         try:
             if not np.all(np.isfinite(r)):
                 raise NonFiniteError("the reward is not finite")
+            check_log_partition_range(r, T, mdp.n_actions)
             if fixed is None:
                 pi = backward_pass(mdp, r, T).policy if T > 1 else uniform_policy(mdp)
             else:
@@ -558,10 +584,10 @@ def sampled_maxent_irl(
                 raise NonFiniteError("the sampled loss is not finite")
         except NonFiniteError as exc:
             if it == 1 and init is not None:
+                if isinstance(exc, OutOfRangeError):
+                    exc = f"log Z can reach T · (max |r| + log A) = {exc.bound:.3g}"
                 raise ValueError(f"init is too large: {exc} at init; scale it down") from None
-            raise diverged(
-                "sampled_maxent_irl", f"iteration {it}", f"lower lr (lr={lr:g})"
-            ) from None
+            raise diverged("sampled_maxent_irl", f"iteration {it}", advice, exc) from None
         hist["loss"].append(loss + (0.5 * l2 * float(w @ w) if l2 else 0.0))
         hist["grad_norm"].append(float(np.linalg.norm(grad)))
         hist["feature_error"].append(float(np.linalg.norm(feat_grad)))
@@ -574,7 +600,11 @@ def sampled_maxent_irl(
             v = beta2 * v + (1 - beta2) * grad**2
             w = w - lr * (m / (1 - beta1**it)) / (np.sqrt(v / (1 - beta2**it)) + eps)
         if not (np.all(np.isfinite(w)) and np.isfinite(hist["loss"][-1])):
-            raise diverged("sampled_maxent_irl", f"iteration {it}", f"lower lr (lr={lr:g})")
+            raise diverged("sampled_maxent_irl", f"iteration {it}", advice)
+        try:  # the new iterate, the last one included: its log Ẑ must stay within float64
+            check_log_partition_range(F @ w, T, mdp.n_actions)
+        except OutOfRangeError as exc:
+            raise diverged("sampled_maxent_irl", f"iteration {it}", advice, exc) from None
         if bar is not None:
             bar.update(1)
     if bar is not None:

@@ -120,6 +120,17 @@ def mutate_sparse():
     gridworld(3, sparse=True).transitions.data[:] = 0.0
 
 
+def huge_network():
+    """A linear reward network whose rewards reach 10³⁰⁰: log Z could overflow."""
+    import torch
+
+    net = reward_network(2, ())
+    with torch.no_grad():
+        for p in net.parameters():
+            p.fill_(1e300)
+    return net
+
+
 def mutate_sparse_indices():
     gridworld(3, sparse=True).transitions.indices[0] = 1
 
@@ -541,6 +552,27 @@ CASES = [
         ValueError,
         "optimizer must be 'adam' or 'sgd'",
     ),
+    (
+        "smi-lr-absurd-last-step",  # one step: only the returned iterate is out of range
+        lambda: sampled_maxent_irl(MC, DEMO, rng=RNG(0), lr=1e306, n_iters=1, n_samples=4),
+        FloatingPointError,
+        r"sampled_maxent_irl: the iterate left the range of float64 at iteration 1 \(log Z can "
+        r"reach T · \(max \|r\| \+ log A\) = .*\); lower lr \(lr=1e\+306\)",
+    ),
+    (
+        "smi-lr-absurd-sgd",
+        lambda: sampled_maxent_irl(
+            MC, DEMO, rng=RNG(0), lr=1e306, optimizer="sgd", n_iters=3, n_samples=4
+        ),
+        FloatingPointError,
+        r"sampled_maxent_irl: the iterate left the range of float64 at iteration 1 .*lower lr",
+    ),
+    (
+        "smi-init-too-large",
+        lambda: sampled_maxent_irl(MC, DEMO, rng=RNG(0), init=[0.0, 1e300], n_samples=4),
+        ValueError,
+        r"init is too large: log Z can reach T · \(max \|r\| \+ log A\) = 4e\+300 at init",
+    ),
     ("uniform-mdp", lambda: uniform_policy(None), TypeError, "mdp must be a TabularMDP"),
     (
         "plp-samples",
@@ -581,6 +613,45 @@ CASES = [
         ),
         FloatingPointError,
         r"sampled_deep_maxent_irl: .* at Adam step 1; lower lr",
+    ),
+    (
+        "deep-lr-absurd-last-step",  # one step: only the returned reward is out of range
+        lambda: deep_maxent_irl(MC, DEMO, lr=1e306, n_iters=1, hidden=()),
+        FloatingPointError,
+        r"deep_maxent_irl: the iterate left the range of float64 at Adam step 1 \(log Z can "
+        r"reach .*\); lower lr \(lr=1e\+306\)",
+    ),
+    (
+        "deep-lr-absurd-passes-name-the-step",  # was the passes' ValueError, with no step
+        lambda: deep_maxent_irl(MC, DEMO, lr=1e306, n_iters=5, hidden=()),
+        FloatingPointError,
+        r"deep_maxent_irl: the iterate left the range of float64 at Adam step 1 .*lower lr",
+    ),
+    (
+        "deep-hidden-overflow-names-the-step",  # was the network's ValueError, with no step
+        lambda: deep_maxent_irl(MC, DEMO, lr=1e306, n_iters=5, hidden=(4,)),
+        FloatingPointError,
+        r"deep_maxent_irl: the iterate stopped being finite at Adam step 1; lower lr",
+    ),
+    (
+        "sampled-deep-lr-absurd-last-step",
+        lambda: sampled_deep_maxent_irl(
+            MC, DEMO, rng=RNG(0), lr=1e306, n_iters=1, hidden=(), n_samples=4
+        ),
+        FloatingPointError,
+        r"sampled_deep_maxent_irl: the iterate left the range of float64 at Adam step 1 ",
+    ),
+    (
+        "deep-network-too-large",
+        lambda: deep_maxent_irl(MC, DEMO, network=huge_network(), n_iters=2),
+        ValueError,
+        r"network is too large before the first step: reward is too large for horizon=4",
+    ),
+    (
+        "sampled-deep-network-too-large",  # the uniform proposal runs no backward pass
+        lambda: sampled_deep_maxent_irl(MC, DEMO, rng=RNG(0), network=huge_network(), n_iters=2),
+        ValueError,
+        r"network is too large before the first step: reward is too large for horizon=4",
     ),
     (
         "sampled-deep-lr-inf",
