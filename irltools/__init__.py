@@ -14,7 +14,7 @@ module                    chapter
 :mod:`irltools.maxent`    4, 5 — the backward and forward passes, MaxEnt IRL
 :mod:`irltools.gradcheck` 4, 5, 8 — central finite differences (gradient checks)
 :mod:`irltools.envs`      5 — Gymnasium toy-text environments as tabular MDPs
-:mod:`irltools.metrics`   6 — EVD, reward correlation, policy agreement, horizon value
+:mod:`irltools.metrics`   6 — EVD, correlation, policy agreement, one-step loss, horizon value
 :mod:`irltools.cloning`   6 — tabular behaviour cloning
 :mod:`irltools.sampling`  7 — importance-sampled MaxEnt
 :mod:`irltools.deep`      8 — Deep MaxEnt IRL (PyTorch)
@@ -80,6 +80,7 @@ from irltools.metrics import (
     expected_value_difference,
     expected_value_difference_of_policy,
     horizon_value,
+    one_step_loss,
     policy_agreement,
     read_evd_csv,
     reward_correlation,
@@ -227,6 +228,7 @@ __all__ = [
     "noisy_expert",
     "objectworld",
     "objectworld_from_objects",
+    "one_step_loss",
     "policy_agreement",
     "policy_evaluation",
     "projection_step",

@@ -17,7 +17,8 @@ Three measures, from the most to the least faithful to what IRL is for:
   same behaviour);
 * the **reward correlation**: Pearson correlation of true and learned state rewards, which
   ignores the constant shift (and the positive scale) that the data cannot identify;
-* the **policy agreement** between two policies.
+* the **policy agreement** between two policies, and the **one-step loss** of a policy in
+  each state, whose visitation-weighted sum is the policy's EVD.
 
 A policy that is defined only for the ``T`` steps of a demonstration (MaxEnt's soft ``π_t``)
 is scored by its discounted value over those steps, :func:`horizon_value`.
@@ -54,6 +55,7 @@ __all__ = [
     "expected_value_difference",
     "expected_value_difference_of_policy",
     "horizon_value",
+    "one_step_loss",
     "policy_agreement",
     "read_evd_csv",
     "reward_correlation",
@@ -191,6 +193,54 @@ def expected_value_difference(
     pi_true = value_iteration(mdp, r, gamma).policy
     pi_hat = value_iteration(mdp, r_hat, gamma).policy
     return _evd_from_policies(mdp, r, pi_true, pi_hat, gamma, per_state, p0)
+
+
+def one_step_loss(
+    mdp: TabularMDP, true_reward: np.ndarray, policy: np.ndarray, gamma: float
+) -> np.ndarray:
+    r"""True value lost in each state by one step of ``policy``, then acting optimally.
+
+    .. math::
+
+       Δ_π(s) = \max_a Q^*_r(s, a) - \sum_a π(a \mid s)\, Q^*_r(s, a) \;\ge\; 0,
+
+    with ``Q^*_r`` the optimal action values of the **true** reward
+    (:func:`~irltools.planning.value_iteration`). It is zero exactly where the policy puts all
+    its probability on optimal actions. Summed along the policy's own discounted visitation
+    ``d_π`` (:func:`~irltools.planning.discounted_visitation`) it gives the policy's EVD:
+    ``E_{p0}[V^*_r − V^π_r] = Σ_s d_π(s) Δ_π(s)``, since ``V^*_r = Δ_π + r + γ P_π V^*_r`` and
+    ``V^π_r = r + γ P_π V^π_r``.
+
+    Implements book equation ``eq-one-step-loss`` (chapter 6).
+
+    Parameters
+    ----------
+    mdp : TabularMDP
+    true_reward : ndarray, shape (S,)
+    policy : ndarray, shape (S, A), or int array (S,)
+        A stationary policy ``π(a | s)``.
+    gamma : float in [0, 1)
+
+    Returns
+    -------
+    ndarray, shape (S,)
+        Non-negative up to the planning tolerance of ``value_iteration`` (about 1e-9).
+
+    Examples
+    --------
+    >>> from irltools.worlds import gridworld
+    >>> mdp = gridworld(2)
+    >>> r = np.array([0.0, 0.0, 0.0, 1.0])
+    >>> best = value_iteration(mdp, r, 0.9).policy
+    >>> bool(np.allclose(one_step_loss(mdp, r, best, 0.9), 0.0))
+    True
+    """
+    mdp = check_mdp(mdp)
+    r = check_reward(mdp, true_reward, "true_reward")
+    pi = check_policy(mdp, policy, stationary=True)
+    gamma = check_gamma(gamma)
+    Q = value_iteration(mdp, r, gamma).Q
+    return Q.max(axis=1) - (pi * Q).sum(axis=1)
 
 
 def horizon_value(
