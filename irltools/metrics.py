@@ -17,7 +17,11 @@ Three measures, from the most to the least faithful to what IRL is for:
   same behaviour);
 * the **reward correlation**: Pearson correlation of true and learned state rewards, which
   ignores the constant shift (and the positive scale) that the data cannot identify;
-* the **policy agreement** between two policies.
+* the **policy agreement** between two policies, and the **one-step loss** of a policy in
+  each state, whose visitation-weighted sum is the policy's EVD.
+
+A policy that is defined only for the ``T`` steps of a demonstration (MaxEnt's soft ``π_t``)
+is scored by its discounted value over those steps, :func:`horizon_value`.
 """
 
 from __future__ import annotations
@@ -34,6 +38,7 @@ from irltools._validate import (
     check_choice,
     check_finite_array,
     check_gamma,
+    check_horizon,
     check_mdp,
     check_nonnegative,
     check_p0,
@@ -41,6 +46,7 @@ from irltools._validate import (
     check_reward,
     float_array,
 )
+from irltools.maxent import BackwardPass, forward_pass
 from irltools.mdp import TabularMDP
 from irltools.planning import policy_evaluation, value_iteration
 
@@ -48,6 +54,8 @@ __all__ = [
     "exact_mean",
     "expected_value_difference",
     "expected_value_difference_of_policy",
+    "horizon_value",
+    "one_step_loss",
     "policy_agreement",
     "read_evd_csv",
     "reward_correlation",
@@ -185,6 +193,128 @@ def expected_value_difference(
     pi_true = value_iteration(mdp, r, gamma).policy
     pi_hat = value_iteration(mdp, r_hat, gamma).policy
     return _evd_from_policies(mdp, r, pi_true, pi_hat, gamma, per_state, p0)
+
+
+def one_step_loss(
+    mdp: TabularMDP, true_reward: np.ndarray, policy: np.ndarray, gamma: float
+) -> np.ndarray:
+    r"""True value lost in each state by one step of ``policy``, then acting optimally.
+
+    .. math::
+
+       Δ_π(s) = \max_a Q^*_r(s, a) - \sum_a π(a \mid s)\, Q^*_r(s, a) \;\ge\; 0,
+
+    with ``Q^*_r`` the optimal action values of the **true** reward
+    (:func:`~irltools.planning.value_iteration`). It is zero exactly where the policy puts all
+    its probability on optimal actions. Summed along the policy's own discounted visitation
+    ``d_π`` (:func:`~irltools.planning.discounted_visitation`) it gives the policy's EVD:
+    ``E_{p0}[V^*_r − V^π_r] = Σ_s d_π(s) Δ_π(s)``, since ``V^*_r = Δ_π + r + γ P_π V^*_r`` and
+    ``V^π_r = r + γ P_π V^π_r``.
+
+    Implements book equation ``eq-one-step-loss`` (chapter 6).
+
+    Parameters
+    ----------
+    mdp : TabularMDP
+    true_reward : ndarray, shape (S,)
+    policy : ndarray, shape (S, A), or int array (S,)
+        A stationary policy ``π(a | s)``.
+    gamma : float in [0, 1)
+
+    Returns
+    -------
+    ndarray, shape (S,)
+        Non-negative up to the planning tolerance of ``value_iteration`` (about 1e-9).
+
+    Examples
+    --------
+    >>> from irltools.worlds import gridworld
+    >>> mdp = gridworld(2)
+    >>> r = np.array([0.0, 0.0, 0.0, 1.0])
+    >>> best = value_iteration(mdp, r, 0.9).policy
+    >>> bool(np.allclose(one_step_loss(mdp, r, best, 0.9), 0.0))
+    True
+    """
+    mdp = check_mdp(mdp)
+    r = check_reward(mdp, true_reward, "true_reward")
+    pi = check_policy(mdp, policy, stationary=True)
+    gamma = check_gamma(gamma)
+    Q = value_iteration(mdp, r, gamma).Q
+    return Q.max(axis=1) - (pi * Q).sum(axis=1)
+
+
+def horizon_value(
+    mdp: TabularMDP,
+    reward: np.ndarray,
+    policy: np.ndarray | BackwardPass,
+    horizon: int,
+    gamma: float,
+    *,
+    p0: np.ndarray | None = None,
+) -> float:
+    r"""Discounted value of a policy over the ``T`` states of a trajectory.
+
+    .. math::
+
+       V^{π}_{r,T} = \mathbb{E}\Big[\sum_{t=0}^{T-1} γ^t r(s_t)\Big]
+                   = \sum_{t=0}^{T-1} γ^t \sum_s D_t(s)\, r(s),
+
+    with ``s_0 ~ p0``, ``a_t ~ π_t(· | s_t)``, ``s_{t+1} ~ P(· | s_t, a_t)`` and ``D_t`` the
+    state distribution at step ``t`` of :func:`~irltools.maxent.forward_pass`. For a
+    stationary policy it is :func:`~irltools.planning.policy_evaluation` truncated after
+    ``T`` states: the two differ by at most ``γ^T max_s |r(s)| / (1 − γ)``.
+
+    Implements book equation ``eq-horizon-value`` (chapter 6).
+
+    Parameters
+    ----------
+    mdp : TabularMDP
+    reward : ndarray, shape (S,)
+        The state reward the policy is judged by (for an EVD: the true reward).
+    policy : ndarray, shape (S, A) or (T−1, S, A), int array (S,), or BackwardPass
+        A stationary ``π(a | s)``, a time-indexed ``π_t(a | s)`` for ``t = 0 … T−2``, or the
+        soft policy of a :func:`~irltools.maxent.backward_pass` of horizon ``T`` on ``mdp``.
+    horizon : int
+        ``T``, the number of states (``T − 1`` decisions).
+    gamma : float in [0, 1]
+        Discount; ``1`` gives the expected undiscounted return ``Σ_s D(s) r(s)``.
+    p0 : ndarray, shape (S,), optional
+        Start distribution (default ``mdp.p0``).
+
+    Returns
+    -------
+    float
+
+    Raises
+    ------
+    ValueError
+        If the reward, policy, horizon or ``p0`` does not fit ``mdp`` (a time-indexed policy
+        needs ``T − 1`` steps, a backward pass the same horizon and model), or ``gamma`` is
+        outside ``[0, 1]``.
+    TypeError
+        If ``mdp`` is not a :class:`TabularMDP` or ``horizon`` not an integer.
+
+    Examples
+    --------
+    >>> from irltools.worlds import gridworld
+    >>> mdp = gridworld(1)  # one state: every step collects r = 1
+    >>> horizon_value(mdp, np.ones(1), np.full((1, 5), 0.2), 3, 0.5)  # 1 + 0.5 + 0.25
+    1.75
+    """
+    mdp = check_mdp(mdp)
+    r = check_reward(mdp, reward)
+    gamma = check_gamma(gamma, allow_one=True)
+    T = check_horizon(horizon, mdp, what="the visitation D_t")
+    if isinstance(policy, BackwardPass):
+        if policy.mdp is not mdp:
+            raise ValueError("policy is a backward pass computed for another MDP than mdp")
+        if policy.horizon != T:
+            raise ValueError(
+                f"policy is a backward pass of horizon {policy.horizon}, but horizon={T}"
+            )
+    D_t = forward_pass(mdp, policy, T, p0=p0).per_step  # (T, S); checks policy and p0
+    discounts = gamma ** np.arange(D_t.shape[0], dtype=float)  # γ^t, t = 0 … T−1
+    return float(discounts @ D_t @ r)
 
 
 def reward_correlation(r_true: np.ndarray, r_learned: np.ndarray) -> float:

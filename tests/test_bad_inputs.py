@@ -68,6 +68,8 @@ from irltools.mdp import TabularMDP
 from irltools.metrics import (
     expected_value_difference,
     expected_value_difference_of_policy,
+    horizon_value,
+    one_step_loss,
     policy_agreement,
     reward_correlation,
 )
@@ -117,6 +119,17 @@ def mdp_of(**kw):
 
 def mutate_sparse():
     gridworld(3, sparse=True).transitions.data[:] = 0.0
+
+
+def huge_network():
+    """A linear reward network whose rewards reach 10³⁰⁰: log Z could overflow."""
+    import torch
+
+    net = reward_network(2, ())
+    with torch.no_grad():
+        for p in net.parameters():
+            p.fill_(1e300)
+    return net
 
 
 def mutate_sparse_indices():
@@ -540,6 +553,27 @@ CASES = [
         ValueError,
         "optimizer must be 'adam' or 'sgd'",
     ),
+    (
+        "smi-lr-absurd-last-step",  # one step: only the returned iterate is out of range
+        lambda: sampled_maxent_irl(MC, DEMO, rng=RNG(0), lr=1e306, n_iters=1, n_samples=4),
+        FloatingPointError,
+        r"sampled_maxent_irl: the iterate left the range of float64 at iteration 1 \(log Z can "
+        r"reach T · \(max \|r\| \+ log A\) = .*\); lower lr \(lr=1e\+306\)",
+    ),
+    (
+        "smi-lr-absurd-sgd",
+        lambda: sampled_maxent_irl(
+            MC, DEMO, rng=RNG(0), lr=1e306, optimizer="sgd", n_iters=3, n_samples=4
+        ),
+        FloatingPointError,
+        r"sampled_maxent_irl: the iterate left the range of float64 at iteration 1 .*lower lr",
+    ),
+    (
+        "smi-init-too-large",
+        lambda: sampled_maxent_irl(MC, DEMO, rng=RNG(0), init=[0.0, 1e300], n_samples=4),
+        ValueError,
+        r"init is too large: log Z can reach T · \(max \|r\| \+ log A\) = 4e\+300 at init",
+    ),
     ("uniform-mdp", lambda: uniform_policy(None), TypeError, "mdp must be a TabularMDP"),
     (
         "plp-samples",
@@ -580,6 +614,45 @@ CASES = [
         ),
         FloatingPointError,
         r"sampled_deep_maxent_irl: .* at Adam step 1; lower lr",
+    ),
+    (
+        "deep-lr-absurd-last-step",  # one step: only the returned reward is out of range
+        lambda: deep_maxent_irl(MC, DEMO, lr=1e306, n_iters=1, hidden=()),
+        FloatingPointError,
+        r"deep_maxent_irl: the iterate left the range of float64 at Adam step 1 \(log Z can "
+        r"reach .*\); lower lr \(lr=1e\+306\)",
+    ),
+    (
+        "deep-lr-absurd-passes-name-the-step",  # was the passes' ValueError, with no step
+        lambda: deep_maxent_irl(MC, DEMO, lr=1e306, n_iters=5, hidden=()),
+        FloatingPointError,
+        r"deep_maxent_irl: the iterate left the range of float64 at Adam step 1 .*lower lr",
+    ),
+    (
+        "deep-hidden-overflow-names-the-step",  # was the network's ValueError, with no step
+        lambda: deep_maxent_irl(MC, DEMO, lr=1e306, n_iters=5, hidden=(4,)),
+        FloatingPointError,
+        r"deep_maxent_irl: the iterate stopped being finite at Adam step 1; lower lr",
+    ),
+    (
+        "sampled-deep-lr-absurd-last-step",
+        lambda: sampled_deep_maxent_irl(
+            MC, DEMO, rng=RNG(0), lr=1e306, n_iters=1, hidden=(), n_samples=4
+        ),
+        FloatingPointError,
+        r"sampled_deep_maxent_irl: the iterate left the range of float64 at Adam step 1 ",
+    ),
+    (
+        "deep-network-too-large",
+        lambda: deep_maxent_irl(MC, DEMO, network=huge_network(), n_iters=2),
+        ValueError,
+        r"network is too large before the first step: reward is too large for horizon=4",
+    ),
+    (
+        "sampled-deep-network-too-large",  # the uniform proposal runs no backward pass
+        lambda: sampled_deep_maxent_irl(MC, DEMO, rng=RNG(0), network=huge_network(), n_iters=2),
+        ValueError,
+        r"network is too large before the first step: reward is too large for horizon=4",
     ),
     (
         "sampled-deep-lr-inf",
@@ -638,6 +711,59 @@ CASES = [
         lambda: expected_value_difference_of_policy(M, R, UNI, 0.9, p0=with_nan(M.p0)),
         ValueError,
         "p0 contains NaN",
+    ),
+    (
+        "hv-gamma",
+        lambda: horizon_value(M, R, UNI, 3, 1.5),
+        ValueError,
+        r"gamma must be in \[0, 1\], got 1.5",
+    ),
+    ("hv-gamma-str", lambda: horizon_value(M, R, UNI, 3, "0.9"), TypeError, "gamma must be a num"),
+    ("hv-horizon-0", lambda: horizon_value(M, R, UNI, 0, 0.9), ValueError, "horizon must be a pos"),
+    ("hv-horizon-float", lambda: horizon_value(M, R, UNI, 3.0, 0.9), TypeError, "horizon must be"),
+    ("hv-reward-shape", lambda: horizon_value(M, R[:4], UNI, 3, 0.9), ValueError, "reward must be"),
+    ("hv-mdp", lambda: horizon_value(None, R, UNI, 3, 0.9), TypeError, "mdp must be a TabularMDP"),
+    ("hv-policy-none", lambda: horizon_value(M, R, None, 3, 0.9), TypeError, "policy must be an"),
+    (
+        "hv-policy-steps",
+        lambda: horizon_value(M, R, np.stack([UNI] * 3), 3, 0.9),
+        ValueError,
+        r"time-indexed policy for horizon T=3 must have shape \(T-1, S, A\) = \(2, 9, 5\)",
+    ),
+    (
+        "hv-policy-rows",
+        lambda: horizon_value(M, R, 2 * UNI, 3, 0.9),
+        ValueError,
+        "policy rows must sum to one",
+    ),
+    (
+        "hv-backward-pass-mdp",
+        lambda: horizon_value(M, R, backward_pass(gridworld(3), R, 3), 3, 0.9),
+        ValueError,
+        "policy is a backward pass computed for another MDP",
+    ),
+    (
+        "hv-backward-pass-horizon",
+        lambda: horizon_value(M, R, backward_pass(M, R, 3), 4, 0.9),
+        ValueError,
+        "policy is a backward pass of horizon 3, but horizon=4",
+    ),
+    ("hv-p0", lambda: horizon_value(M, R, UNI, 3, 0.9, p0=np.ones(9)), ValueError, "p0 must sum"),
+    ("osl-gamma", lambda: one_step_loss(M, R, UNI, 1.0), ValueError, "gamma must be in"),
+    ("osl-reward", lambda: one_step_loss(M, R[:3], UNI, 0.9), ValueError, "true_reward must be"),
+    ("osl-mdp", lambda: one_step_loss(None, R, UNI, 0.9), TypeError, "mdp must be a TabularMDP"),
+    ("osl-policy-none", lambda: one_step_loss(M, R, None, 0.9), TypeError, "policy must be an"),
+    (
+        "osl-policy-time-indexed",
+        lambda: one_step_loss(M, R, np.stack([UNI] * 2), 0.9),
+        ValueError,
+        "policy must have shape .S, A.: this function needs a stationary",
+    ),
+    (
+        "osl-policy-actions",
+        lambda: one_step_loss(M, R, np.arange(9) % 7, 0.9),
+        ValueError,
+        "policy holds actions outside 0 … 4",
     ),
     ("rc-constant", lambda: reward_correlation(np.ones(3), R[:3]), ValueError, "r_true is const"),
     ("rc-nan", lambda: reward_correlation(R, with_nan(R)), ValueError, "r_learned contains NaN"),
