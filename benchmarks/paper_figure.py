@@ -43,9 +43,11 @@ package's default now.
 
 in 330 s wall clock and 184 s of CPU time, on the same loaded machine.
 
-Worlds are drawn from ``np.random.default_rng([seed, b, k])`` (``b`` = 0 for Objectworld, 1 for
+The experiment itself is :func:`irltools.deep.evd_sweep`, the runner chapter 8 also calls:
+worlds are drawn from ``np.random.default_rng([seed, b, k])`` (``b`` = 0 for Objectworld, 1 for
 Binaryworld, ``k`` the world), then the expert's demonstrations (optimal for ``γ = 0.9``, start
-states uniform) from the same generator. The seeds are chosen once, on the command line.
+states uniform) from the same generator (:func:`irltools.deep.evd_world`). The seeds are
+chosen once, on the command line.
 """
 
 from __future__ import annotations
@@ -58,7 +60,7 @@ from pathlib import Path
 
 import numpy as np
 
-KINDS = ("Objectworld", "Binaryworld")
+KINDS = ("Objectworld", "Binaryworld")  # irltools.deep.EVD_WORLDS
 METHODS = ("linear", "deep", "deep-strong-prior")
 GAMMA = 0.9
 STRONG_PRIOR = {"weight_decay": 1.0, "lr": 1e-3, "n_iters": 200, "validation": 0.0}
@@ -75,16 +77,21 @@ VARIANTS = {
 """``deep_maxent_irl`` keyword arguments of each deep method (``linear`` is MaxEnt IRL)."""
 
 
-def make_problem(kind: str, size: int, horizon: int, n_demos: int, seed: int, k: int):
-    """One world of ``kind`` and ``n_demos`` expert demonstrations, from ``[seed, b, k]``."""
-    from irltools.demos import sample_trajectories
-    from irltools.planning import value_iteration
-    from irltools.worlds import binaryworld, objectworld
-
-    g = np.random.default_rng([seed, KINDS.index(kind), k])
-    world = objectworld(size, rng=g) if kind == "Objectworld" else binaryworld(size, rng=g)
-    expert = value_iteration(world.mdp, world.reward, GAMMA).policy
-    return world, sample_trajectories(world.mdp, expert, horizon, n_demos, rng=g)
+def method_kwargs(methods: tuple[str, ...], deep_kwargs: dict | None = None) -> dict:
+    """``irltools.deep.evd_sweep``'s ``methods``: ``None`` for linear MaxEnt, else the deep
+    method's ``VARIANTS`` entry over ``deep_kwargs`` (whose ``n_iters``, set by ``--quick``,
+    overrides the variant's)."""
+    deep_kwargs = dict(deep_kwargs or {})
+    out: dict = {}
+    for method in methods:
+        if method == "linear":
+            out[method] = None
+            continue
+        kw = {**deep_kwargs, **VARIANTS[method]}
+        if "n_iters" in deep_kwargs:  # a shortened run (--quick)
+            kw["n_iters"] = deep_kwargs["n_iters"]
+        out[method] = kw
+    return out
 
 
 def run(
@@ -99,51 +106,25 @@ def run(
     linear_iters: int = 300,
     progress: bool = True,
 ) -> list[dict]:
-    """All fits; one dict per (kind, world, M, method) with its EVD and CPU seconds."""
+    """All fits (``irltools.deep.evd_sweep``, which chapter 8 runs too); one dict per (kind,
+    world, M, method) with its EVD and CPU seconds."""
     import torch
-    from tqdm.auto import tqdm
 
-    from irltools.deep import deep_maxent_irl
-    from irltools.demos import Demonstrations
-    from irltools.maxent import maxent_irl
-    from irltools.metrics import expected_value_difference
+    from irltools.deep import evd_sweep
 
     torch.set_num_threads(1)
-    deep_kwargs = dict(deep_kwargs or {})
-    rows: list[dict] = []
-    total = len(KINDS) * n_worlds * len(n_demos) * len(methods)
-    with tqdm(total=total, desc="paper figure", disable=not progress) as bar:
-        for kind in KINDS:
-            for k in range(n_worlds):
-                world, demos = make_problem(kind, size, horizon, max(n_demos), seed, k)
-                mdp = world.mdp
-                for m in n_demos:
-                    d = Demonstrations(demos.states[:m], demos.actions[:m], n_states=mdp.n_states)
-                    for method in methods:
-                        t0 = time.process_time()
-                        if method == "linear":
-                            r = maxent_irl(
-                                mdp, d, causal=True, optimizer="lbfgs", n_iters=linear_iters
-                            ).reward
-                        else:
-                            kw = {**deep_kwargs, **VARIANTS[method]}
-                            if "n_iters" in deep_kwargs:  # a shortened run (--quick)
-                                kw["n_iters"] = deep_kwargs["n_iters"]
-                            r = deep_maxent_irl(mdp, d, causal=True, seed=k, **kw).reward
-                        cpu = time.process_time() - t0
-                        evd = expected_value_difference(mdp, world.reward, r, GAMMA)
-                        rows.append(
-                            {
-                                "benchmark": kind,
-                                "world": k,
-                                "M": m,
-                                "method": method,
-                                "evd": float(evd),
-                                "cpu_seconds": cpu,
-                            }
-                        )
-                        bar.update(1)
-    return rows
+    return evd_sweep(
+        method_kwargs(methods, deep_kwargs),
+        size=size,
+        horizon=horizon,
+        n_worlds=n_worlds,
+        n_demos=n_demos,
+        seed=seed,
+        kinds=KINDS,
+        gamma=GAMMA,
+        linear_iters=linear_iters,
+        progress=progress,
+    )
 
 
 def write_csv(rows: list[dict], path: Path) -> None:

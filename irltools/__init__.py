@@ -146,10 +146,15 @@ _LAZY = {
         "DeepMaxEntResult",
         "deep_maxent_irl",
         "deep_sampled_loss",
+        "evd_sweep",
+        "evd_table",
+        "evd_world",
         "network_reward",
         "reward_network",
         "sampled_deep_gradient",
         "sampled_deep_maxent_irl",
+        "tilted_svf",
+        "trajectory_deep_gradient",
     ),
 }
 _LAZY_NAMES = {name: module for module, names in _LAZY.items() for name in names}

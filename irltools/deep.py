@@ -54,13 +54,17 @@ import numpy as np
 
 from irltools._validate import (
     NonFiniteError,
+    check_choice,
     check_demos,
     check_finite_array,
+    check_gamma,
     check_horizon,
     check_int,
     check_mdp,
     check_nonnegative,
+    check_p0,
     check_positive,
+    check_reward,
     check_rng,
     diverged,
     float_array,
@@ -71,14 +75,20 @@ from irltools.mdp import TabularMDP
 
 __all__ = [
     "ACTIVATIONS",
+    "EVD_WORLDS",
     "DeepMaxEntResult",
     "deep_log_likelihood_gradient",
     "deep_maxent_irl",
     "deep_sampled_loss",
+    "evd_sweep",
+    "evd_table",
+    "evd_world",
     "network_reward",
     "reward_network",
     "sampled_deep_gradient",
     "sampled_deep_maxent_irl",
+    "tilted_svf",
+    "trajectory_deep_gradient",
 ]
 
 ACTIVATIONS = ("relu", "tanh", "elu", "softplus", "sigmoid")
@@ -961,3 +971,307 @@ def sampled_deep_maxent_irl(
         input_mean=mean,
         input_scale=scale,
     )
+
+
+# ------------------------------------------- the trajectory-level model's gradient (chapter 8)
+def tilted_svf(
+    mdp: TabularMDP, reward: np.ndarray, horizon: int, p0: np.ndarray | None = None
+) -> np.ndarray:
+    r"""State visitation of the trajectory-level (tilted) MaxEnt model, ``D̃(s)``, shape (S,).
+
+    The 2008 model without the causal correction, ``P̃(τ | s_0) ∝ exp(Σ_t r(s_t)) Π_t
+    P(s_{t+1} | s_t, a_t)``, summed over action sequences and state paths of ``T`` states:
+    ``D̃(s) = Σ_t E_P̃[1{s_t = s}]`` with ``s_0 ~ p0``. Its next states are tilted towards high
+    ``Z_{t+1}``: ``P̃(s_{t+1} | s_t) = e^{r(s_t)} Σ_a P(s_{t+1} | s_t, a) Z_{t+1}(s_{t+1}) /
+    Z_t(s_t)`` with the ``Z_t`` of the 2008 backward pass. With deterministic dynamics it is the
+    visitation of :func:`irltools.maxent.forward_pass`; with stochastic dynamics it is what the
+    sampled loss's visitation estimate converges to (chapter 7).
+
+    Implements the visitation of book equation ``eq-deep-trajectory-gradient``.
+
+    Parameters
+    ----------
+    mdp : TabularMDP
+        Worked on as a dense ``(S, A, S)`` array: meant for small models (the book's
+        16×16 worlds at most).
+    reward : ndarray, shape (S,)
+    horizon : int
+        ``T``, the number of states of a trajectory.
+    p0 : ndarray, shape (S,), optional
+        Start distribution (default ``mdp.p0``).
+
+    Returns
+    -------
+    ndarray, shape (S,)
+        Sums to ``T`` (times the mass of ``p0``).
+    """
+    from scipy.special import logsumexp
+
+    mdp = check_mdp(mdp)
+    r = check_reward(mdp, reward)
+    T = check_horizon(horizon)
+    start = mdp.p0 if p0 is None else check_p0(mdp, p0)
+    log_z = backward_pass(mdp, r, T, causal=False, store_policy=False).log_values  # (T, S)
+    with np.errstate(divide="ignore"):
+        log_P = np.log(mdp.dense_transitions())  # (S, A, S)
+    D_t = np.asarray(start, dtype=float).copy()
+    total = D_t.copy()
+    for t in range(T - 1):
+        # log P̃(s' | s) = r(s) + log Σ_a P(s'|s,a) + log Z_{t+1}(s') − log Z_t(s)
+        log_move = r[:, None] + logsumexp(log_P, axis=1) + log_z[t + 1][None, :]
+        move = np.exp(log_move - log_z[t][:, None])
+        D_t = D_t @ move
+        total += D_t
+    return total
+
+
+def trajectory_deep_gradient(
+    network: Any,
+    mdp: TabularMDP,
+    demos: Demonstrations,
+    *,
+    features: np.ndarray | None = None,
+) -> np.ndarray:
+    r"""Gradient in ``ψ`` of the trajectory-level MaxEnt log-likelihood of a network reward.
+
+    ``∂L̃/∂ψ = Σ_s (D_E(s) − D̃_ψ(s)) ∂r_ψ(s)/∂ψ``, where ``L̃ = (1/M) Σ_i [r_ψ(τ_i) −
+    log Z̃_ψ(s_0^i)]``, ``Z̃_ψ(s_0) = Σ_τ exp(r_ψ(τ)) Π_t P(s_{t+1} | s_t, a_t)`` over the
+    trajectories from ``s_0``, and ``D̃_ψ`` is :func:`tilted_svf` from the demonstrations'
+    empirical start distribution. This is the target of :func:`sampled_deep_gradient` on
+    stochastic dynamics (on deterministic ones it equals :func:`deep_log_likelihood_gradient`
+    with ``causal=False``).
+
+    Implements book equation ``eq-deep-trajectory-gradient``.
+
+    Parameters
+    ----------
+    network : torch.nn.Module
+    mdp : TabularMDP
+        Small enough for a dense ``(S, A, S)`` array (see :func:`tilted_svf`).
+    demos : Demonstrations
+    features : ndarray, shape (S, K), optional
+        Network inputs (default ``mdp.features``).
+
+    Returns
+    -------
+    ndarray, shape (n_params,)
+        Ordered as ``torch.nn.utils.parameters_to_vector(network.parameters())``.
+    """
+    torch = _torch()
+    T = _check_demos(mdp, demos, None)
+    X = _as_tensor(mdp.features if features is None else features)
+    params = [p for p in _check_network(network).parameters() if p.requires_grad]
+    r = _reward_tensor(network, X)
+    D = tilted_svf(mdp, r.detach().numpy(), T, p0=start_distribution(demos, mdp.n_states))
+    diff = torch.from_numpy(empirical_svf(demos, mdp.n_states) - D)
+    grads = torch.autograd.grad(r, params, grad_outputs=diff, allow_unused=True)
+    return np.concatenate(
+        [
+            (np.zeros(p.numel()) if g is None else g.detach().numpy().ravel())
+            for p, g in zip(params, grads, strict=True)
+        ]
+    )
+
+
+# ------------------------------------------------- EVD against M: the paper's experiment (ch 8)
+EVD_WORLDS = ("Objectworld", "Binaryworld")
+"""The two benchmarks of :func:`evd_sweep`; ``b`` in the seed ``[seed, b, k]`` is the index."""
+
+
+def evd_world(
+    kind: str,
+    *,
+    size: int,
+    horizon: int,
+    n_demos: int,
+    seed: int,
+    k: int,
+    gamma: float = 0.9,
+) -> tuple[Any, Demonstrations]:
+    """World ``k`` of benchmark ``kind`` and its expert's demonstrations, for :func:`evd_sweep`.
+
+    One generator, ``np.random.default_rng([seed, b, k])`` with ``b`` the index of ``kind`` in
+    :data:`EVD_WORLDS`, draws the world (:func:`irltools.worlds.objectworld` or
+    :func:`~irltools.worlds.binaryworld` with their defaults) and then ``n_demos``
+    demonstrations of ``horizon`` states of the optimal policy for the true reward with
+    discount ``gamma`` (value iteration), from uniformly random start cells.
+
+    Returns
+    -------
+    world : ObjectWorld or BinaryWorld
+    demos : Demonstrations
+    """
+    from irltools.demos import sample_trajectories
+    from irltools.planning import value_iteration
+    from irltools.worlds import binaryworld, objectworld
+
+    kind = check_choice(kind, "kind", EVD_WORLDS)
+    size = check_int(size, "size", minimum=2)
+    horizon = check_int(horizon, "horizon", minimum=1)
+    n_demos = check_int(n_demos, "n_demos", minimum=1)
+    seed = check_int(seed, "seed", minimum=0)
+    k = check_int(k, "k", minimum=0)
+    gamma = check_gamma(gamma)
+    g = np.random.default_rng([seed, EVD_WORLDS.index(kind), k])
+    world = objectworld(size, rng=g) if kind == "Objectworld" else binaryworld(size, rng=g)
+    expert = value_iteration(world.mdp, world.reward, gamma).policy
+    return world, sample_trajectories(world.mdp, expert, horizon, n_demos, rng=g)
+
+
+def evd_sweep(
+    methods: dict[str, dict[str, Any] | None],
+    *,
+    size: int,
+    horizon: int,
+    n_worlds: int,
+    n_demos: Sequence[int],
+    seed: int,
+    kinds: Sequence[str] = EVD_WORLDS,
+    gamma: float = 0.9,
+    linear_iters: int = 300,
+    progress: bool = False,
+) -> list[dict[str, Any]]:
+    """The expected value difference against the number of demonstrations (Wulfmeier et al.
+    2015, figures 4 and 5): every method on the same worlds and the same nested data sets.
+
+    For every benchmark in ``kinds`` and world ``k < n_worlds``, :func:`evd_world` draws the
+    world and ``max(n_demos)`` demonstrations; every ``M`` in ``n_demos`` uses the first ``M``
+    of them. A method whose value is ``None`` is linear MaxEnt IRL
+    (:func:`irltools.maxent.maxent_irl`, causal passes, L-BFGS, ``linear_iters`` iterations);
+    any other is :func:`deep_maxent_irl` with ``causal=True``, ``seed=k`` and the given
+    keyword arguments (``{}``: the package's default). Each EVD is
+    :func:`irltools.metrics.expected_value_difference` with discount ``gamma`` on the world the
+    demonstrations came from. Book chapter 8 and ``benchmarks/paper_figure.py`` both run it.
+
+    Parameters
+    ----------
+    methods : dict of str to (dict or None)
+        Name of each method (the rows' ``"method"``) to its ``deep_maxent_irl`` keyword
+        arguments, or ``None`` for linear MaxEnt.
+    size, horizon : int
+        Grid side ``N`` and trajectory length ``T`` (states).
+    n_worlds : int
+        Worlds per benchmark.
+    n_demos : sequence of int
+        The numbers of demonstrations ``M``, distinct and positive.
+    seed : int
+        World ``k`` of benchmark ``b`` comes from ``[seed, b, k]``.
+    kinds : sequence of str
+        A subset of :data:`EVD_WORLDS` (a benchmark keeps its ``b`` when run alone).
+    gamma : float
+        The expert's discount, also the EVD's.
+    linear_iters : int
+        L-BFGS iterations of linear MaxEnt.
+    progress : bool
+        Show a tqdm bar (on stderr, removed when done).
+
+    Returns
+    -------
+    list of dict
+        One row per (benchmark, world, M, method), in that nesting order, with the keys
+        ``"benchmark"``, ``"world"``, ``"M"``, ``"method"``, ``"evd"`` and ``"cpu_seconds"``
+        (the fit's CPU time, the only entry that varies between identical runs).
+    """
+    import time
+
+    from irltools.maxent import maxent_irl
+    from irltools.metrics import expected_value_difference
+
+    if not isinstance(methods, dict) or not methods:
+        raise TypeError(f"methods must be a non-empty dict of name to kwargs, got {methods!r}")
+    for name, kw in methods.items():
+        if not isinstance(name, str):
+            raise TypeError(f"methods' names must be strings, got {name!r}")
+        if kw is not None and not isinstance(kw, dict):
+            raise TypeError(f"methods[{name!r}] must be a dict of keyword arguments or None")
+        if kw is not None and {"causal", "seed"} & set(kw):
+            raise ValueError(f"methods[{name!r}] must not set causal or seed (evd_sweep does)")
+    size = check_int(size, "size", minimum=2)
+    horizon = check_int(horizon, "horizon", minimum=1)
+    n_worlds = check_int(n_worlds, "n_worlds", minimum=1)
+    seed = check_int(seed, "seed", minimum=0)
+    linear_iters = check_int(linear_iters, "linear_iters", minimum=1)
+    gamma = check_gamma(gamma)
+    if isinstance(n_demos, (str, bytes)) or not isinstance(n_demos, Sequence) or not n_demos:
+        raise TypeError(f"n_demos must be a non-empty sequence of integers, got {n_demos!r}")
+    ms = [check_int(m, "n_demos[i]", minimum=1) for m in n_demos]
+    if len(set(ms)) != len(ms):
+        raise ValueError(f"n_demos must be distinct, got {list(n_demos)}")
+    if isinstance(kinds, str) or not isinstance(kinds, Sequence) or not kinds:
+        raise TypeError(f"kinds must be a non-empty sequence of {EVD_WORLDS}, got {kinds!r}")
+    for kind in kinds:
+        if kind not in EVD_WORLDS:
+            raise ValueError(f"kinds must be among {EVD_WORLDS}, got {kind!r}")
+    from tqdm.auto import tqdm
+
+    rows: list[dict[str, Any]] = []
+    total = len(kinds) * n_worlds * len(ms) * len(methods)
+    with tqdm(total=total, desc="EVD sweep", disable=not progress, leave=False) as bar:
+        for kind in kinds:
+            for k in range(n_worlds):
+                world, demos = evd_world(
+                    kind, size=size, horizon=horizon, n_demos=max(ms), seed=seed, k=k,
+                    gamma=gamma,
+                )  # fmt: skip
+                mdp = world.mdp
+                for m in ms:
+                    d = Demonstrations(demos.states[:m], demos.actions[:m], n_states=mdp.n_states)
+                    for name, kw in methods.items():
+                        t0 = time.process_time()
+                        if kw is None:
+                            fit = maxent_irl(
+                                mdp, d, causal=True, optimizer="lbfgs", n_iters=linear_iters
+                            )
+                        else:
+                            fit = deep_maxent_irl(mdp, d, causal=True, seed=k, **kw)
+                        cpu = time.process_time() - t0
+                        evd = expected_value_difference(mdp, world.reward, fit.reward, gamma)
+                        rows.append(
+                            {
+                                "benchmark": kind,
+                                "world": k,
+                                "M": m,
+                                "method": name,
+                                "evd": float(evd),
+                                "cpu_seconds": cpu,
+                            }
+                        )
+                        bar.update(1)
+    return rows
+
+
+def evd_table(
+    rows: Sequence[dict[str, Any]],
+) -> tuple[list[int], dict[tuple[str, str], np.ndarray]]:
+    """The rows of :func:`evd_sweep` as arrays, like :func:`irltools.metrics.read_evd_csv`.
+
+    Returns
+    -------
+    ms : list of int
+        The numbers of demonstrations, ascending.
+    table : dict
+        ``table[benchmark, method]``: the ``(n_worlds, len(ms))`` array of EVDs.
+
+    Raises
+    ------
+    ValueError
+        If a (benchmark, method) lacks a (world, M) pair, or has one twice.
+    """
+    if not rows:
+        raise ValueError("rows must not be empty")
+    ms = sorted({int(r["M"]) for r in rows})
+    worlds = sorted({int(r["world"]) for r in rows})
+    cells: dict[tuple[str, str], dict[tuple[int, int], float]] = {}
+    for r in rows:
+        cell = cells.setdefault((r["benchmark"], r["method"]), {})
+        key = (int(r["world"]), int(r["M"]))
+        if key in cell:
+            raise ValueError(f"rows hold {(r['benchmark'], r['method'])} at {key} twice")
+        cell[key] = float(r["evd"])
+    table = {}
+    for name, cell in cells.items():
+        missing = [(k, m) for k in worlds for m in ms if (k, m) not in cell]
+        if missing:
+            raise ValueError(f"rows have no EVD for {name} at (world, M) = {missing[0]}")
+        table[name] = np.array([[cell[k, m] for m in ms] for k in worlds])
+    return ms, table
