@@ -42,6 +42,13 @@ package's default now.
         --out benchmarks/results/deep_evd_stopping_16x16
 
 in 330 s wall clock and 184 s of CPU time, on the same loaded machine.
+``deep_evd_default_16x16.{csv,png}`` (the default recipe on eight fresh worlds, chapter 8's
+check that its sweep's statements are not properties of its seeds) was written by::
+
+    python benchmarks/paper_figure.py --size 16 --horizon 16 --worlds 8 --seed 4646 \
+        --methods linear deep-weak-prior --out benchmarks/results/deep_evd_default_16x16
+
+in 84 s wall clock and 76 s of CPU time (load average about 3).
 
 The experiment itself is :func:`irltools.deep.evd_sweep`, the runner chapter 8 also calls:
 worlds are drawn from ``np.random.default_rng([seed, b, k])`` (``b`` = 0 for Objectworld, 1 for
