@@ -13,28 +13,28 @@ Run from the repository root (a tqdm bar shows progress)::
         --out benchmarks/results/deep_evd_16x16
     python benchmarks/paper_figure.py --quick --out /tmp/quick   # a tiny setting (the test's)
 
-The first command wrote ``benchmarks/results/deep_evd_32x32.{csv,png}`` (the paper's scale,
-``T = 32``, seeds ``[2032, b, k]``): 587 s wall clock and 107 s of CPU time on two cores that
-other jobs were loading heavily at the time. The second wrote ``deep_evd_16x16.{csv,png}``
-(chapter 8's size on twelve fresh worlds, with the strong-prior curve): 1018 s wall clock,
-231 s CPU, under the same load. Without options the script runs 32×32 with 8 worlds and all
-three methods.
+The first command (``make paper-figure``) wrote ``benchmarks/results/deep_evd_32x32.{csv,png}``
+(the paper's scale, ``T = 32``, seeds ``[2032, b, k]``): 499 s wall clock and 173 s of CPU time
+on two cores that other jobs were loading heavily at the time (load average about 8). The
+second wrote ``deep_evd_16x16.{csv,png}`` (chapter 8's size on twelve fresh worlds, with the
+strong-prior curve): 428 s wall clock, 227 s CPU, under the same load. Without options the
+script runs 32×32 with 8 worlds and all three methods. (Both CSVs were first made with the
+hold-out recipe, the package's default then; they were re-run with the default recipe.)
 
 Methods (every one sees the same world and the same nested demonstrations):
 
 - ``linear``: MaxEnt IRL with a linear reward, causal passes, L-BFGS to convergence;
-- ``deep``: the hold-out recipe, ``deep_maxent_irl(mdp, demos, causal=True,
-  validation=0.2)`` (weak prior, early stopping on 20% held-out demonstrations, patience 20),
-  the package's default when the two committed CSVs above were made;
+- ``deep-weak-prior``: the package's default, ``deep_maxent_irl(mdp, demos, causal=True)``
+  (weak prior ``λ = 10⁻³``, step size ``10⁻²``, 200 steps on all demonstrations);
 - ``deep-strong-prior`` (unless ``--no-strong-prior``): a fixed strong prior with small steps
   and no validation (``weight_decay=1, lr=1e-3``, 200 steps), settings that looked right on
   four worlds, whose curve flattens with M.
 
-With ``--methods`` the script also compares stopping rules (``VARIANTS``):
-``deep-actions`` stops on the held-out actions' log-probability instead of the causal dual,
+With ``--methods`` the script also compares stopping rules (``VARIANTS``): ``deep`` is the
+hold-out recipe (``validation=0.2``: early stopping on 20% held-out demonstrations, patience
+20), ``deep-actions`` stops on the held-out actions' log-probability instead of the causal dual,
 ``deep-actions-refit`` / ``deep-dual-refit`` then retrain on every demonstration for the chosen
-number of steps, and ``deep-weak-prior`` is the plain algorithm (no hold-out, 200 steps), the
-package's default now.
+number of steps.
 ``deep_evd_stopping_16x16.{csv,png}`` was written by::
 
     python benchmarks/paper_figure.py --size 16 --horizon 16 --worlds 8 --seed 9090 \
@@ -68,11 +68,11 @@ from pathlib import Path
 import numpy as np
 
 KINDS = ("Objectworld", "Binaryworld")  # irltools.deep.EVD_WORLDS
-METHODS = ("linear", "deep", "deep-strong-prior")
+METHODS = ("linear", "deep-weak-prior", "deep-strong-prior")
 GAMMA = 0.9
 STRONG_PRIOR = {"weight_decay": 1.0, "lr": 1e-3, "n_iters": 200, "validation": 0.0}
 VARIANTS = {
-    # the hold-out recipe that made deep_evd_16x16 and deep_evd_32x32 (then the default)
+    # the hold-out recipe (the package's default until the stopping comparison)
     "deep": {"validation": 0.2},
     "deep-strong-prior": STRONG_PRIOR,
     # the stopping rules compared with --methods
@@ -178,7 +178,7 @@ def main(argv: list[str] | None = None) -> None:
         nargs="+",
         choices=("linear", *VARIANTS),
         default=None,
-        help="the methods to run (default: linear, deep, deep-strong-prior)",
+        help="the methods to run (default: linear, deep-weak-prior, deep-strong-prior)",
     )
     ap.add_argument("--quick", action="store_true", help="6x6 worlds, 2 each, M in (2, 4)")
     ap.add_argument("--out", default=None, help="path without suffix (.csv and .png are added)")
