@@ -37,7 +37,10 @@ except by a little with the most demonstrations, and with few they were clearly 
 the default.
 :func:`sampled_deep_maxent_irl` trains the same network on the sampled loss of
 :mod:`irltools.sampling` instead of the passes (its target on stochastic dynamics is the
-trajectory-level model, not the causal one).
+trajectory-level model, not the causal one); :func:`trajectory_deep_gradient` is that
+model's exact gradient (with :func:`tilted_svf`, its visitation), for comparison on small
+models. :func:`evd_sweep` runs the paper's experiment, the EVD against the number of
+demonstrations, for chapter 8 and ``benchmarks/paper_figure.py``.
 
 This is the only module of :mod:`irltools` that uses PyTorch, and it imports ``torch`` inside
 its functions, so ``import irltools.deep`` stays light. Networks are built in ``float64`` so
