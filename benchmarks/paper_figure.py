@@ -13,28 +13,28 @@ Run from the repository root (a tqdm bar shows progress)::
         --out benchmarks/results/deep_evd_16x16
     python benchmarks/paper_figure.py --quick --out /tmp/quick   # a tiny setting (the test's)
 
-The first command wrote ``benchmarks/results/deep_evd_32x32.{csv,png}`` (the paper's scale,
-``T = 32``, seeds ``[2032, b, k]``): 587 s wall clock and 107 s of CPU time on two cores that
-other jobs were loading heavily at the time. The second wrote ``deep_evd_16x16.{csv,png}``
-(chapter 8's size on twelve fresh worlds, with the strong-prior curve): 1018 s wall clock,
-231 s CPU, under the same load. Without options the script runs 32×32 with 8 worlds and all
-three methods.
+The first command (``make paper-figure``) wrote ``benchmarks/results/deep_evd_32x32.{csv,png}``
+(the paper's scale, ``T = 32``, seeds ``[2032, b, k]``): 499 s wall clock and 173 s of CPU time
+on two cores that other jobs were loading heavily at the time (load average about 8). The
+second wrote ``deep_evd_16x16.{csv,png}`` (chapter 8's size on twelve fresh worlds, with the
+strong-prior curve): 428 s wall clock, 227 s CPU, under the same load. Without options the
+script runs 32×32 with 8 worlds and all three methods. (Both CSVs were first made with the
+hold-out recipe, the package's default then; they were re-run with the default recipe.)
 
 Methods (every one sees the same world and the same nested demonstrations):
 
 - ``linear``: MaxEnt IRL with a linear reward, causal passes, L-BFGS to convergence;
-- ``deep``: the hold-out recipe, ``deep_maxent_irl(mdp, demos, causal=True,
-  validation=0.2)`` (weak prior, early stopping on 20% held-out demonstrations, patience 20),
-  the package's default when the two committed CSVs above were made;
+- ``deep-weak-prior``: the package's default, ``deep_maxent_irl(mdp, demos, causal=True)``
+  (weak prior ``λ = 10⁻³``, step size ``10⁻²``, 200 steps on all demonstrations);
 - ``deep-strong-prior`` (unless ``--no-strong-prior``): a fixed strong prior with small steps
   and no validation (``weight_decay=1, lr=1e-3``, 200 steps), settings that looked right on
   four worlds, whose curve flattens with M.
 
-With ``--methods`` the script also compares stopping rules (``VARIANTS``):
-``deep-actions`` stops on the held-out actions' log-probability instead of the causal dual,
+With ``--methods`` the script also compares stopping rules (``VARIANTS``): ``deep`` is the
+hold-out recipe (``validation=0.2``: early stopping on 20% held-out demonstrations, patience
+20), ``deep-actions`` stops on the held-out actions' log-probability instead of the causal dual,
 ``deep-actions-refit`` / ``deep-dual-refit`` then retrain on every demonstration for the chosen
-number of steps, and ``deep-weak-prior`` is the plain algorithm (no hold-out, 200 steps), the
-package's default now.
+number of steps.
 ``deep_evd_stopping_16x16.{csv,png}`` was written by::
 
     python benchmarks/paper_figure.py --size 16 --horizon 16 --worlds 8 --seed 9090 \
@@ -42,10 +42,19 @@ package's default now.
         --out benchmarks/results/deep_evd_stopping_16x16
 
 in 330 s wall clock and 184 s of CPU time, on the same loaded machine.
+``deep_evd_default_16x16.{csv,png}`` (the default recipe on eight fresh worlds, chapter 8's
+check that its sweep's statements are not properties of its seeds) was written by::
 
-Worlds are drawn from ``np.random.default_rng([seed, b, k])`` (``b`` = 0 for Objectworld, 1 for
+    python benchmarks/paper_figure.py --size 16 --horizon 16 --worlds 8 --seed 4646 \
+        --methods linear deep-weak-prior --out benchmarks/results/deep_evd_default_16x16
+
+in 84 s wall clock and 76 s of CPU time (load average about 3).
+
+The experiment itself is :func:`irltools.deep.evd_sweep`, the runner chapter 8 also calls:
+worlds are drawn from ``np.random.default_rng([seed, b, k])`` (``b`` = 0 for Objectworld, 1 for
 Binaryworld, ``k`` the world), then the expert's demonstrations (optimal for ``γ = 0.9``, start
-states uniform) from the same generator. The seeds are chosen once, on the command line.
+states uniform) from the same generator (:func:`irltools.deep.evd_world`). The seeds are
+chosen once, on the command line.
 """
 
 from __future__ import annotations
@@ -58,12 +67,12 @@ from pathlib import Path
 
 import numpy as np
 
-KINDS = ("Objectworld", "Binaryworld")
-METHODS = ("linear", "deep", "deep-strong-prior")
+KINDS = ("Objectworld", "Binaryworld")  # irltools.deep.EVD_WORLDS
+METHODS = ("linear", "deep-weak-prior", "deep-strong-prior")
 GAMMA = 0.9
 STRONG_PRIOR = {"weight_decay": 1.0, "lr": 1e-3, "n_iters": 200, "validation": 0.0}
 VARIANTS = {
-    # the hold-out recipe that made deep_evd_16x16 and deep_evd_32x32 (then the default)
+    # the hold-out recipe (the package's default until the stopping comparison)
     "deep": {"validation": 0.2},
     "deep-strong-prior": STRONG_PRIOR,
     # the stopping rules compared with --methods
@@ -75,16 +84,21 @@ VARIANTS = {
 """``deep_maxent_irl`` keyword arguments of each deep method (``linear`` is MaxEnt IRL)."""
 
 
-def make_problem(kind: str, size: int, horizon: int, n_demos: int, seed: int, k: int):
-    """One world of ``kind`` and ``n_demos`` expert demonstrations, from ``[seed, b, k]``."""
-    from irltools.demos import sample_trajectories
-    from irltools.planning import value_iteration
-    from irltools.worlds import binaryworld, objectworld
-
-    g = np.random.default_rng([seed, KINDS.index(kind), k])
-    world = objectworld(size, rng=g) if kind == "Objectworld" else binaryworld(size, rng=g)
-    expert = value_iteration(world.mdp, world.reward, GAMMA).policy
-    return world, sample_trajectories(world.mdp, expert, horizon, n_demos, rng=g)
+def method_kwargs(methods: tuple[str, ...], deep_kwargs: dict | None = None) -> dict:
+    """``irltools.deep.evd_sweep``'s ``methods``: ``None`` for linear MaxEnt, else the deep
+    method's ``VARIANTS`` entry over ``deep_kwargs`` (whose ``n_iters``, set by ``--quick``,
+    overrides the variant's)."""
+    deep_kwargs = dict(deep_kwargs or {})
+    out: dict = {}
+    for method in methods:
+        if method == "linear":
+            out[method] = None
+            continue
+        kw = {**deep_kwargs, **VARIANTS[method]}
+        if "n_iters" in deep_kwargs:  # a shortened run (--quick)
+            kw["n_iters"] = deep_kwargs["n_iters"]
+        out[method] = kw
+    return out
 
 
 def run(
@@ -99,51 +113,25 @@ def run(
     linear_iters: int = 300,
     progress: bool = True,
 ) -> list[dict]:
-    """All fits; one dict per (kind, world, M, method) with its EVD and CPU seconds."""
+    """All fits (``irltools.deep.evd_sweep``, which chapter 8 runs too); one dict per (kind,
+    world, M, method) with its EVD and CPU seconds."""
     import torch
-    from tqdm.auto import tqdm
 
-    from irltools.deep import deep_maxent_irl
-    from irltools.demos import Demonstrations
-    from irltools.maxent import maxent_irl
-    from irltools.metrics import expected_value_difference
+    from irltools.deep import evd_sweep
 
     torch.set_num_threads(1)
-    deep_kwargs = dict(deep_kwargs or {})
-    rows: list[dict] = []
-    total = len(KINDS) * n_worlds * len(n_demos) * len(methods)
-    with tqdm(total=total, desc="paper figure", disable=not progress) as bar:
-        for kind in KINDS:
-            for k in range(n_worlds):
-                world, demos = make_problem(kind, size, horizon, max(n_demos), seed, k)
-                mdp = world.mdp
-                for m in n_demos:
-                    d = Demonstrations(demos.states[:m], demos.actions[:m], n_states=mdp.n_states)
-                    for method in methods:
-                        t0 = time.process_time()
-                        if method == "linear":
-                            r = maxent_irl(
-                                mdp, d, causal=True, optimizer="lbfgs", n_iters=linear_iters
-                            ).reward
-                        else:
-                            kw = {**deep_kwargs, **VARIANTS[method]}
-                            if "n_iters" in deep_kwargs:  # a shortened run (--quick)
-                                kw["n_iters"] = deep_kwargs["n_iters"]
-                            r = deep_maxent_irl(mdp, d, causal=True, seed=k, **kw).reward
-                        cpu = time.process_time() - t0
-                        evd = expected_value_difference(mdp, world.reward, r, GAMMA)
-                        rows.append(
-                            {
-                                "benchmark": kind,
-                                "world": k,
-                                "M": m,
-                                "method": method,
-                                "evd": float(evd),
-                                "cpu_seconds": cpu,
-                            }
-                        )
-                        bar.update(1)
-    return rows
+    return evd_sweep(
+        method_kwargs(methods, deep_kwargs),
+        size=size,
+        horizon=horizon,
+        n_worlds=n_worlds,
+        n_demos=n_demos,
+        seed=seed,
+        kinds=KINDS,
+        gamma=GAMMA,
+        linear_iters=linear_iters,
+        progress=progress,
+    )
 
 
 def write_csv(rows: list[dict], path: Path) -> None:
@@ -190,7 +178,7 @@ def main(argv: list[str] | None = None) -> None:
         nargs="+",
         choices=("linear", *VARIANTS),
         default=None,
-        help="the methods to run (default: linear, deep, deep-strong-prior)",
+        help="the methods to run (default: linear, deep-weak-prior, deep-strong-prior)",
     )
     ap.add_argument("--quick", action="store_true", help="6x6 worlds, 2 each, M in (2, 4)")
     ap.add_argument("--out", default=None, help="path without suffix (.csv and .png are added)")
