@@ -46,6 +46,7 @@ from scipy.special import logsumexp
 import irltools.mdp
 from irltools.demos import sample_trajectories
 from irltools.maxent import backward_pass, expected_svf, maxent_irl
+from irltools.mdp import TabularMDP
 from irltools.worlds import gridworld
 
 SLIP = 0.3
@@ -151,10 +152,16 @@ def reference_problem() -> None:
     print()
 
 
-def one_size(size: int, T: int, max_threads: int, causal: int = 0) -> dict:
-    """Run in a subprocess: time one expected_svf, then its peak traced memory."""
+def one_size(size: int, T: int, max_threads: int, causal: int = 0, plain: int = 0) -> dict:
+    """Run in a subprocess: time one expected_svf, then its peak traced memory.
+
+    ``plain``: multiply through the stored (S·A) × S transitions (``kernel="sparse"``, the
+    products before the gridworld declared its shared successors) instead of the factoring.
+    """
     irltools.mdp.MAX_THREADS = max_threads
     mdp = gridworld(size, slip=SLIP, features="coords", sparse=True)
+    if plain:
+        mdp = TabularMDP(mdp.transitions, mdp.features, mdp.p0, n_actions=5, kernel="sparse")
     threads = irltools.mdp._n_blocks(mdp._flat.nnz)
     r = grid_reward(size)
     repeat = 3 if size * size * T <= 512 * 512 * 50 else 1
@@ -172,6 +179,7 @@ def one_size(size: int, T: int, max_threads: int, causal: int = 0) -> dict:
         "S": size * size,
         "T": T,
         "causal": causal,
+        "plain": bool(plain),
         "threads": threads,
         "seconds": t,
         "cpu_seconds": cpu,
@@ -182,7 +190,7 @@ def one_size(size: int, T: int, max_threads: int, causal: int = 0) -> dict:
     }
 
 
-def scaling(sizes: list[tuple[int, int, int, int]]) -> None:
+def scaling(sizes: list[tuple[int, int, int, int, int]]) -> None:
     print(
         "2. Sparse grids (slip 0.3, 5 actions), each in a fresh subprocess, store_policy=False\n"
         "   at every size (π_t recomputed in the forward pass: the same work per step);\n"
@@ -190,31 +198,47 @@ def scaling(sizes: list[tuple[int, int, int, int]]) -> None:
         f"{irltools.mdp.PARALLEL_MIN_NNZ:,} stored entries split over the threads"
     )
     print(
-        f"   {'grid':>11s} {'S':>9s} {'T':>4s} {'pass':>6s} {'thr':>3s} {'wall':>9s} {'CPU':>9s} "
+        f"   {'grid':>11s} {'S':>9s} {'T':>4s} {'pass':>6s} {'kernel':>6s} {'thr':>3s} "
+        f"{'wall':>9s} {'CPU':>9s} "
         f"{'CPU ns/(S·T)':>12s} {'peak MB':>8s} {'V_t MB':>7s} {'π_t MB':>7s} {'ΣD':>6s}"
     )
-    for size, T, max_threads, causal in sizes:
+    cpu: dict[tuple[int, int, int, int, int], float] = {}
+    for size, T, max_threads, causal, plain in sizes:
+        args = [str(v) for v in (size, T, max_threads, causal, plain)]
         out = subprocess.run(
-            [sys.executable, __file__, "--one", str(size), str(T), str(max_threads), str(causal)],
+            [sys.executable, __file__, "--one", *args],
             check=True,
             capture_output=True,
             text=True,
         )
         res = json.loads(out.stdout.strip().splitlines()[-1])
+        cpu[size, T, res["threads"], causal, plain] = res["cpu_seconds"]
         per = res["cpu_seconds"] / (res["S"] * res["T"]) * 1e9
         print(
             f"   {size:>5d}×{size:<5d} {res['S']:>9,d} {T:>4d} "
-            f"{'causal' if causal else '2008':>6s} {res['threads']:>3d} "
+            f"{'causal' if causal else '2008':>6s} {'CSR' if plain else 'shared':>6s} "
+            f"{res['threads']:>3d} "
             f"{res['seconds']:>8.3f}s "
             f"{res['cpu_seconds']:>8.3f}s {per:>12.1f} {res['peak_mb']:>8.0f} "
             f"{res['values_mb']:>7.0f} "
             f"{res['dense_policy_mb']:>7.0f} {res['sum_D']:>6.1f}"
         )
     print(
-        "   (thr: threads per large product; peak MB: tracemalloc peak of one call; V_t MB: the\n"
+        "   (kernel: shared = the gridworld's factoring (TabularMDP.from_successors), CSR = the\n"
+        "    same model multiplied through its stored (S·A) × S transitions, as before it;\n"
+        "    thr: threads per large product; peak MB: tracemalloc peak of one call; V_t MB: the\n"
         "    T × S log-values it keeps; π_t MB: what a dense policy for every step would take,\n"
         "    never allocated here; target for 1024×1024, T = 100: under 10 s wall clock)"
     )
+    print("   causal / 2008, CPU time (target: at most 1.3 at 1024×1024, T = 100):")
+    for (size, T, thr, causal, plain), seconds in cpu.items():
+        base = cpu.get((size, T, thr, 0, plain))
+        if causal and base:
+            kernel = "CSR" if plain else "shared"
+            print(
+                f"     {size}×{size}, T = {T}, {kernel}, {thr} thread(s): "
+                f"{seconds / base:.2f}× ({seconds:.2f} s / {base:.2f} s)"
+            )
     print()
 
 
@@ -241,9 +265,9 @@ def main() -> None:
     parser.add_argument("--quick", action="store_true", help="skip the 1024×1024 grids")
     parser.add_argument(
         "--one",
-        nargs=4,
+        nargs=5,
         type=int,
-        metavar=("SIZE", "T", "THREADS", "CAUSAL"),
+        metavar=("SIZE", "T", "THREADS", "CAUSAL", "PLAIN"),
         help=argparse.SUPPRESS,
     )
     args = parser.parse_args()
@@ -252,10 +276,14 @@ def main() -> None:
         return
     reference_problem()
     threads = irltools.mdp.MAX_THREADS
-    sizes = [(128, 50, threads, 0), (512, 50, threads, 0), (512, 50, threads, 1)]
+    sizes = [(128, 50, threads, 0, 0), (512, 50, threads, 0, 0), (512, 50, threads, 1, 0)]
+    sizes += [(512, 50, threads, 0, 1), (512, 50, threads, 1, 1)]
     if not args.quick:
-        sizes += [(1024, 50, threads, 0), (1024, 100, threads, 0), (1024, 100, threads, 1)]
-        sizes += [(1024, 100, 1, 0), (1024, 100, 1, 1)]
+        for plain in (0, 1):
+            if not plain:
+                sizes += [(1024, 50, threads, 0, 0)]
+            sizes += [(1024, 100, threads, 0, plain), (1024, 100, threads, 1, plain)]
+            sizes += [(1024, 100, 1, 0, plain), (1024, 100, 1, 1, plain)]
     scaling(sizes)
     fit_10x10()
 

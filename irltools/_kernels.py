@@ -36,7 +36,7 @@ from typing import Any
 import numpy as np
 import scipy.sparse as sp
 
-from irltools.mdp import TabularMDP, csr_matvec, in_row_blocks
+from irltools.mdp import SharedSuccessors, TabularMDP, csr_matvec, in_row_blocks
 
 TINY = 1e-290  # a shifted partition sum below this is recomputed exactly in log space
 LOG_TINY = float(np.log(TINY))
@@ -131,6 +131,9 @@ def soft_step(
     if not want_policy:
         values = causal_values if causal else soft_values
         return values(mdp, r, v_next, out, work), None
+    shared = mdp.shared_successors
+    if causal and shared is not None:
+        return shared_causal_step(mdp, shared, r, v_next, out)
     if causal:
         z = expect(mdp, v_next)  # E(s, a) = Σ_{s'} P(s'|s,a) V_{t+1}(s')
         shift = z.max()
@@ -227,6 +230,8 @@ def causal_values(
     large models, with the same result in any number of blocks.
     """
     S, A = mdp.n_states, mdp.n_actions
+    if mdp.shared_successors is not None:
+        return shared_causal_values(mdp, mdp.shared_successors, r, v_next, out, work)
     shift = v_next.max()
     z_s = np.empty(S) if work is None else work.s2
 
@@ -254,6 +259,130 @@ def causal_values(
     return v_t
 
 
+# ------------------------------------------------- the causal step on shared successors
+def keep_exp(mdp: TabularMDP, shared: SharedSuccessors, v: np.ndarray, out: np.ndarray) -> float:
+    """``q = e^{keep·v − h}`` into ``out``, ``h = max_s keep·v(s)`` (so ``q ≤ 1``); returns ``h``.
+
+    On a model with shared successors (:class:`irltools.mdp.SharedSuccessors`) the causal
+    backup is ``E(s, a) = keep·V(σ(s, a)) + (N V)(s)``, whose second term does not depend on
+    the action, so ``e^{E(s, a)} = e^{(N V)(s) + h}·q(σ(s, a))``: one exponential per state
+    instead of one per ``(s, a)``, and ``Σ_a e^{E(s, a)} = e^{(N V)(s) + h}·Σ_a q(σ(s, a))``.
+    """
+    keep = shared.keep
+    h = keep * float(v.max() if keep >= 0 else v.min())
+
+    def rows(start: int, stop: int) -> None:
+        block = out[start:stop]
+        np.multiply(v[start:stop], keep, out=block)
+        block -= h
+        np.exp(block, out=block)
+
+    per_state(mdp, rows)
+    return h
+
+
+def shared_causal_values(
+    mdp: TabularMDP,
+    shared: SharedSuccessors,
+    r: np.ndarray,
+    v_next: np.ndarray,
+    out: np.ndarray | None = None,
+    work: Work | None = None,
+) -> np.ndarray:
+    """``V_t = r + N V_{t+1} + h + log Σ_a q(σ(s, a))`` on shared successors (see :func:`keep_exp`).
+
+    Two products with ``S × S`` matrices of at most ``A`` entries a row (``N`` and the
+    successor counts) and one exponential and one logarithm per state: no ``S·A`` array.
+    """
+    S = mdp.n_states
+    q = np.empty(S) if work is None else work.s1
+    g = np.empty(S) if work is None else work.s2
+    h = keep_exp(mdp, shared, v_next, q)
+    shared.successor_sum(q, g)  # Σ_a q(σ(s, a)) = Σ_a e^{E(s, a) − (N V)(s) − h}
+    if g.min() < TINY:
+        return exact_step(mdp, r, v_next, True)[0]
+    v_t = shared.noise(v_next, np.empty(S) if out is None else out)  # (N V_{t+1})(s)
+
+    def log_rows(start: int, stop: int) -> None:
+        block, gb = v_t[start:stop], g[start:stop]
+        block += r[start:stop]
+        block += h
+        np.log(gb, out=gb)
+        block += gb
+
+    per_state(mdp, log_rows)
+    return v_t
+
+
+def shared_causal_step(
+    mdp: TabularMDP,
+    shared: SharedSuccessors,
+    r: np.ndarray,
+    v_next: np.ndarray,
+    out: np.ndarray | None = None,
+) -> tuple[np.ndarray, np.ndarray]:
+    """``(V_t, π_t)`` of the causal model on shared successors: ``π_t(a | s) ∝ q(σ(s, a))``.
+
+    ``V_t`` is :func:`shared_causal_values`'s, bit for bit (the same operations in the same
+    order), so storing the policy or not gives the same values.
+    """
+    S, A = mdp.n_states, mdp.n_actions
+    q = np.empty(S)
+    h = keep_exp(mdp, shared, v_next, q)
+    g = shared.successor_sum(q, np.empty(S))
+    if g.min() < TINY:
+        return exact_step(mdp, r, v_next, True)
+    z = shared.gather(q, 0, S, np.empty((S, A)))  # e^{E(s, a) − (N V)(s) − h}
+    z *= (1.0 / g)[:, None]  # π_t = z / Σ_a z
+    v_t = shared.noise(v_next, np.empty(S) if out is None else out)
+    v_t += r
+    v_t += h
+    v_t += np.log(g, out=g)
+    return v_t, z
+
+
+def shared_causal_visits(
+    mdp: TabularMDP,
+    shared: SharedSuccessors,
+    r: np.ndarray,
+    v_next: np.ndarray,
+    v_t: np.ndarray,
+    D_t: np.ndarray,
+    work: Work | None = None,
+) -> np.ndarray | None:
+    """``D_t(s) π_t(a | s) = u(s)·q(σ(s, a))`` on shared successors, or None if out of range.
+
+    ``u = D_t e^{r + N V_{t+1} + h − V_t}`` (:func:`keep_exp`): one exponential per state
+    and a gather. ``None`` when some state's ``Σ_a q`` lies below :data:`TINY` (its ``u``
+    would overflow): the caller then takes the exact log-space route.
+    """
+    S, A = mdp.n_states, mdp.n_actions
+    u = shared.noise(v_next, np.empty(S) if work is None else work.s1)
+    q = np.empty(S) if work is None else work.s2
+    h = keep_exp(mdp, shared, v_next, q)
+
+    def exponent(start: int, stop: int) -> None:  # r + N V + h − V_t = −log Σ_a q(σ(s, a))
+        ub = u[start:stop]
+        ub += r[start:stop]
+        ub += h
+        ub -= v_t[start:stop]
+
+    per_state(mdp, exponent)
+    if u.max() > -LOG_TINY:
+        return None
+    d = np.empty((S, A)) if work is None else work.sa
+
+    def rows(start: int, stop: int) -> None:
+        ub = u[start:stop]
+        np.exp(ub, out=ub)
+        ub *= D_t[start:stop]
+        block = shared.gather(q, start, stop, d[start:stop])
+        block *= ub[:, None]
+
+    per_state(mdp, rows)
+    return d
+
+
 _ACTION_SUMS: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
 
 
@@ -268,7 +397,10 @@ def action_sum(mdp: TabularMDP) -> Any:
     op = _ACTION_SUMS.get(mdp)
     if op is None:
         S, A = mdp.n_states, mdp.n_actions
-        if mdp.is_sparse:
+        shared = mdp.shared_successors
+        if shared is not None:  # Σ_a P(s' | s, a) = Σ_b (keep + A·slip_b)·[s' = σ(s, b)]
+            op = sp.csr_array(shared.successor_counts * shared.keep + shared.noise_matrix * A)
+        elif mdp.is_sparse:
             coo = mdp.transitions.tocoo()  # (S·A, S): row s·A + a
             op = sp.csr_array((coo.data, (coo.row // A, coo.col)), shape=(S, S))
             op.sum_duplicates()
@@ -298,6 +430,11 @@ def visits(
     (its (S, A) array) and the intermediate (S,) arrays.
     """
     S = mdp.n_states
+    shared = mdp.shared_successors
+    if causal and shared is not None:
+        d = shared_causal_visits(mdp, shared, r, v_next, v_t, D_t, work)
+        if d is not None:
+            return d
     if causal:
         E = mdp.expect(v_next, out=None if work is None else work.sa)
         u = np.empty(S) if work is None else work.s1

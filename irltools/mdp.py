@@ -41,6 +41,7 @@ import scipy.sparse as sp
 
 from irltools._validate import (
     ROW_SUM_TOL,
+    as_array,
     check_choice,
     check_distribution,
     check_finite_array,
@@ -57,6 +58,7 @@ __all__ = [
     "MAX_THREADS",
     "PARALLEL_MIN_NNZ",
     "OwnedCSR",
+    "SharedSuccessors",
     "TabularMDP",
     "csr_matvec",
     "in_row_blocks",
@@ -322,6 +324,225 @@ class OwnedCSR(sp.csr_array):
     """
 
 
+_CHUNK_STATES = 2**15
+"""States per block in :func:`_successor_csr` (bounds its work arrays to a few MB)."""
+
+
+def _successor_csr(nxt: np.ndarray, weights: np.ndarray) -> OwnedCSR:
+    """The ``(S·A, S)`` CSR transitions of "take action ``b`` with probability ``W[a, b]``".
+
+    Row ``s·A + a`` puts weight ``weights[a, b]`` on ``nxt[s, b]`` for every ``b``. The CSR
+    arrays are written block by block of states, with no ``S·A·A`` intermediate: in each row
+    the successors are sorted (ties in action order), the weights of equal successors are
+    added in action order and zero sums are dropped, so the result is the canonical CSR
+    (sorted, no duplicates, no stored zeros) of ``Σ_b W[a, b]·[s' = nxt[s, b]]``, entry for
+    entry and bit for bit what summing the ``A`` entries of a row one by one gives. Indices
+    are int32 when they fit. The matrix is handed to :class:`TabularMDP` without a copy
+    (nothing else holds it).
+    """
+    n_states, n_actions = nxt.shape
+    n_rows = n_states * n_actions
+    bound = n_rows * n_actions  # at most A entries per row
+    fits = max(bound, n_states) < np.iinfo(np.int32).max
+    idx = np.int32 if fits else np.int64
+    data = np.empty(bound)
+    indices = np.empty(bound, dtype=idx)
+    indptr = np.zeros(n_rows + 1, dtype=idx)
+    filled = 0
+    for s0 in range(0, n_states, _CHUNK_STATES):
+        nx = nxt[s0 : s0 + _CHUNK_STATES]
+        n = nx.shape[0]
+        order = np.argsort(nx, axis=1, kind="stable")  # successors ascending, ties by action
+        succ = np.take_along_axis(nx, order, axis=1)
+        # Arrays below are (position, state, action); position p of state s is its p-th
+        # smallest successor succ[s, p], reached by action order[s, p].
+        new = np.ones((n_actions, n, 1), dtype=bool)  # p starts a new successor
+        new[1:, :, 0] = (succ[:, 1:] != succ[:, :-1]).T
+        # acc[p, s, a]: the weights for action a of the positions ≤ p with p's successor,
+        # added in position order; at the last such position, that successor's probability
+        acc = np.take(weights.T, order.T, axis=0)  # weights[a, order[s, p]]
+        for p in range(1, n_actions):
+            np.add(acc[p], acc[p - 1], out=acc[p], where=~new[p])
+        last = np.ones_like(new)
+        last[:-1] = new[1:]
+        keep = last & (acc != 0.0)
+        m = int(np.count_nonzero(keep))
+        kept = keep.transpose(1, 2, 0)  # the CSR order: state, then action, then successor
+        data[filled : filled + m] = acc.transpose(1, 2, 0)[kept]
+        indices[filled : filled + m] = np.broadcast_to(succ[:, None, :], kept.shape)[kept]
+        counts = indptr[s0 * n_actions + 1 : (s0 + n) * n_actions + 1].reshape(n, n_actions)
+        np.sum(keep, axis=0, dtype=idx, out=counts)  # entries of every row
+        filled += m
+    np.cumsum(indptr, out=indptr)
+    if filled < bound // 2:  # mostly unused (no slip): keep only what is used
+        data, indices = data[:filled].copy(), indices[:filled].copy()
+    else:  # the unused tail is never written, so it takes no memory
+        data, indices = data[:filled], indices[:filled]
+    return OwnedCSR((data, indices, indptr), shape=(n_rows, n_states))
+
+
+SUB_BLOCK = 16384
+"""States per piece of a product on shared successors (their ``S·A`` numbers stay in cache)."""
+
+SHARED_FORM_TOL = 1e-12
+"""How far ``weights`` may be from ``keep·I + 1·slipᵀ`` (rounding) in :class:`SharedSuccessors`."""
+
+
+class SharedSuccessors:
+    r"""Dynamics whose actions share each state's successors and its slip (an exact factoring).
+
+    Action ``a`` in state ``s`` leads to ``successors[s, b]`` with probability ``W[a, b]``,
+    one ``(A, A)`` matrix for every state, of the form ``W = keep·I + 1·slipᵀ``: the intended
+    move with probability ``keep``, plus a part that does not depend on the action,
+
+    .. math::
+
+        P(s' | s, a) = \mathrm{keep}·[s' = σ(s, a)] + Σ_b \mathrm{slip}_b·[s' = σ(s, b)],
+
+    with ``σ = successors`` (a gridworld: ``keep = 1 − slip`` and ``slip_b = slip/5``, or
+    ``slip/4`` for the other actions). The products of :class:`TabularMDP` then need no
+    ``(S·A) × S`` matrix: with ``(N V)(s) = Σ_b slip_b V(σ(s, b))`` (:meth:`noise`),
+
+    * ``expect(V)(s, a) = keep·V(σ(s, a)) + (N V)(s)``: a gather and a small product;
+    * ``push(d)(s') = keep·Σ_{(s, a): σ(s, a) = s'} d(s, a) + (Nᵀ Σ_a d(·, a))(s')``;
+
+    and the causal backward step needs only ``S``-vectors (``Σ_a e^{keep·V(σ(s, a))}`` is
+    :meth:`successor_sum` of ``e^{keep·V}``). Results agree with the plain product of the
+    stored transitions up to rounding. Made by :meth:`TabularMDP.from_successors` (which
+    checks the arguments and builds the stored transitions from them, so the two cannot
+    disagree) and read from :attr:`TabularMDP.shared_successors`.
+
+    Attributes
+    ----------
+    successors : ndarray of int32 (int64 if ``S·A`` does not fit), shape (S, A)
+        ``σ(s, b)``, read-only.
+    weights : ndarray, shape (A, A)
+        ``W[a, b]``, read-only.
+    keep : float
+        ``W[a, a] − slip_a`` (the same for every ``a``).
+    slip : ndarray, shape (A,)
+        ``slip_b = W[a, b]`` for ``a ≠ b``, read-only.
+    """
+
+    def __init__(self, successors: np.ndarray, weights: np.ndarray) -> None:
+        self.successors = successors
+        self.weights = weights
+        A = weights.shape[0]
+        off = weights[(np.arange(A) + 1) % A, np.arange(A)] if A > 1 else np.zeros(1)
+        self.slip = _readonly(off.copy())
+        self.keep = float(weights[0, 0] - off[0])
+        self._lock = threading.RLock()  # a built operator may build another first
+        self._ops: dict[str, Any] = {}
+
+    @staticmethod
+    def check_form(weights: np.ndarray) -> None:
+        """Raise ``ValueError`` unless ``weights`` is ``keep·I + 1·slipᵀ`` (within rounding)."""
+        A = weights.shape[0]
+        off = weights[(np.arange(A) + 1) % A, np.arange(A)] if A > 1 else np.zeros(1)
+        form = (weights[0, 0] - off[0]) * np.eye(A) + off[None, :]
+        err = float(np.max(np.abs(weights - form)))
+        if err > SHARED_FORM_TOL:
+            raise ValueError(
+                "weights must be keep·I + (one row shared by all actions): every off-diagonal "
+                "entry of a column equal and every diagonal entry the same amount above it; "
+                f"the closest such matrix differs by {err:.3g}"
+            )
+
+    @property
+    def n_states(self) -> int:
+        """``S``."""
+        return int(self.successors.shape[0])
+
+    @property
+    def n_actions(self) -> int:
+        """``A``."""
+        return int(self.successors.shape[1])
+
+    def _op(self, name: str) -> Any:
+        """A cached CSR operator (built on first use, thread-safe) and its prepared product."""
+        got = self._ops.get(name)
+        if got is None:
+            with self._lock:
+                got = self._ops.get(name)
+                if got is None:
+                    got = self._build(name)
+                    self._ops[name] = got
+        return got
+
+    def _build(self, name: str) -> tuple[Any, Callable[[np.ndarray, np.ndarray], np.ndarray]]:
+        S, A = self.successors.shape
+        idx = np.int32 if S * A < np.iinfo(np.int32).max else np.int64
+        cols = self.successors.reshape(-1).astype(idx)
+        if name in ("counts", "noise"):  # (S, S): Σ_b w_b [s' = σ(s, b)], duplicates added
+            w = np.ones(S * A) if name == "counts" else np.tile(self.slip, S)
+            op = sp.csr_array((w, cols, np.arange(0, S * A + 1, A, dtype=idx)), shape=(S, S))
+            op.sum_duplicates()
+        elif name == "noise_t":
+            op = _compact_indices(self._op("noise")[0].T.tocsr())
+        else:  # "scatter": (S, S·A), row s' holds a 1 at every (s, a) with σ(s, a) = s'
+            gather = sp.csr_array(
+                (np.ones(S * A), cols, np.arange(S * A + 1, dtype=idx)), shape=(S * A, S)
+            )
+            op = _compact_indices(gather.T.tocsr())
+        _readonly_csr(op)
+        return op, _product(op)
+
+    @property
+    def successor_counts(self) -> Any:
+        """``G[s, s'] = #{a: σ(s, a) = s'}`` as an (S, S) read-only CSR matrix (cached)."""
+        return self._op("counts")[0]
+
+    @property
+    def noise_matrix(self) -> Any:
+        """``N[s, s'] = Σ_b slip_b [s' = σ(s, b)]`` as an (S, S) read-only CSR matrix (cached)."""
+        return self._op("noise")[0]
+
+    def successor_sum(self, f: np.ndarray, out: np.ndarray) -> np.ndarray:
+        """``Σ_a f(σ(s, a))`` for every state into ``out`` (S,), with no argument checks.
+
+        ``f`` and ``out`` must be C-contiguous float64 vectors of length S (as in
+        :meth:`TabularMDP.expect_into`); large models use parallel row blocks.
+        """
+        return self._op("counts")[1](f, out)
+
+    def noise(self, V: np.ndarray, out: np.ndarray) -> np.ndarray:
+        """``(N V)(s) = Σ_b slip_b V(σ(s, b))`` into ``out`` (S,), with no argument checks."""
+        return self._op("noise")[1](V, out)
+
+    def gather(self, f: np.ndarray, start: int, stop: int, out: np.ndarray) -> np.ndarray:
+        """``f(σ(s, a))`` for the states ``start … stop−1`` into ``out`` (stop − start, A)."""
+        # (mode="clip" skips a bounds check per entry: the states were checked once, when made)
+        return np.take(f, self.successors[start:stop], out=out, mode="clip")
+
+    def expect_rows(self, V: np.ndarray, start: int, stop: int, out: np.ndarray) -> np.ndarray:
+        """``keep·V(σ(s, a)) + (N V)(s)`` for the states ``start … stop−1`` into ``out``."""
+        self.gather(V, start, stop, out)  # V(σ(s, b))
+        c = out[:, 0] * self.slip[0]  # (N V)(s) = Σ_b slip_b V(σ(s, b)), in action order
+        for b in range(1, out.shape[1]):  # (not a BLAS product: the same bits in any piece)
+            c += out[:, b] * self.slip[b]
+        out *= self.keep
+        out += c[:, None]
+        return out
+
+    def push(self, d: np.ndarray, out: np.ndarray) -> np.ndarray:
+        """``keep·Σ_{(s, a) → s'} d(s, a) + (Nᵀ Σ_a d)(s')`` into ``out`` (S,), no checks."""
+        self._op("scatter")[1](d.reshape(-1), out)
+        out *= self.keep
+        total = np.empty(out.size)
+
+        def rows(start: int, stop: int) -> None:  # Σ_a d(s, a), added in action order
+            for a in range(start, stop, SUB_BLOCK):  # (a block's rows stay in the cache)
+                b = min(a + SUB_BLOCK, stop)
+                block = total[a:b]
+                block[...] = d[a:b, 0]
+                for k in range(1, d.shape[1]):
+                    block += d[a:b, k]
+
+        in_row_blocks(rows, out.size, d.size)
+        out += self._op("noise_t")[1](total, np.empty(out.size))
+        return out
+
+
 _TRANSPOSE_LOCK = threading.Lock()
 
 
@@ -381,9 +602,11 @@ class TabularMDP:
     _expect_vec: Any = field(init=False, repr=False)  # _product(_flat) (CSR kernel only)
     _push_vec: Any = field(init=False, repr=False)  # _product(_flat_t), made with _flat_t
     _rows_kernel: bool = field(init=False, repr=False)  # expect_rows may call the kernel
+    _shared: Any = field(init=False, repr=False)  # SharedSuccessors the products use, or None
 
     def __post_init__(self) -> None:
         set_ = object.__setattr__
+        set_(self, "_shared", None)  # set by from_successors
         check_choice(self.kernel, "kernel", ("auto", "dense", "sparse"))
         if self.n_actions is not None:
             check_int(self.n_actions, "n_actions", minimum=1)
@@ -499,6 +722,117 @@ class TabularMDP:
             if sp.issparse(op):  # editing one would leave the model disagreeing with itself
                 _readonly_csr(op)
 
+    @classmethod
+    def from_successors(
+        cls,
+        successors: np.ndarray,
+        weights: np.ndarray,
+        features: np.ndarray,
+        p0: np.ndarray,
+        *,
+        sparse: bool = True,
+        kernel: str = "auto",
+    ) -> TabularMDP:
+        r"""A model whose action ``a`` leads to ``successors[s, b]`` with probability ``W[a, b]``.
+
+        ``P(s' | s, a) = Σ_b weights[a, b]·[s' = successors[s, b]]`` (equal successors added
+        up), with one ``(A, A)`` matrix ``weights = keep·I + 1·slipᵀ`` for every state: the
+        intended move with probability ``keep`` and a slip that does not depend on the
+        action, as in :func:`irltools.worlds.gridworld`. The transitions are built from these
+        arrays and stored as usual (``transitions`` is the same matrix as the one a plain
+        constructor would hold); with ``kernel="auto"`` the products then use the factoring
+        (:class:`SharedSuccessors`, :attr:`shared_successors`), which needs no ``(S·A) × S``
+        matrix and agrees with the plain product up to rounding.
+
+        Parameters
+        ----------
+        successors : ndarray of int, shape (S, A)
+            ``successors[s, b]``, the state that action ``b`` leads to from ``s``.
+        weights : ndarray, shape (A, A)
+            ``weights[a, b]``: probability that action ``a`` moves as ``b`` would. Rows are
+            distributions; every off-diagonal entry of a column is the same ``slip_b`` and
+            every diagonal entry exceeds its column's ``slip_b`` by the same ``keep``.
+        features : ndarray, shape (S, K)
+        p0 : ndarray, shape (S,)
+        sparse : bool
+            Store the transitions as a sparse ``(S·A, S)`` matrix (default) or dense.
+        kernel : {"auto", "dense", "sparse"}
+            ``"auto"`` multiplies through the factoring; ``"sparse"`` and ``"dense"`` through
+            the stored transitions, as for :class:`TabularMDP`.
+
+        Returns
+        -------
+        TabularMDP
+
+        Raises
+        ------
+        ValueError
+            If ``successors`` is not an (S, A) array of states ``0 … S−1``, ``weights`` not an
+            (A, A) matrix of probabilities whose rows sum to one, or not of the form above.
+        TypeError
+            If ``successors`` is not an integer array or ``sparse`` not a bool.
+
+        Examples
+        --------
+        >>> succ = np.array([[0, 1], [1, 0]])  # stay, switch
+        >>> W = np.array([[0.9, 0.1], [0.1, 0.9]])
+        >>> mdp = TabularMDP.from_successors(succ, W, np.eye(2), [1.0, 0.0])
+        >>> mdp.shared_successors.keep
+        0.8
+        >>> mdp.expect(np.array([0.0, 1.0]))
+        array([[0.1, 0.9],
+               [0.9, 0.1]])
+        """
+        succ = as_array(successors, "successors")
+        if not np.issubdtype(succ.dtype, np.integer):
+            raise TypeError(
+                f"successors must be an array of integer states, got dtype {succ.dtype}"
+            )
+        if succ.ndim != 2 or succ.shape[0] < 1 or succ.shape[1] < 1:
+            raise ValueError(f"successors must have shape (S, A) with S, A ≥ 1, got {succ.shape}")
+        n_states, n_actions = succ.shape
+        lo, hi = int(succ.min()), int(succ.max())
+        if lo < 0 or hi >= n_states:
+            raise ValueError(
+                f"successors holds {lo if lo < 0 else hi}, not a state of 0 … {n_states - 1}"
+            )
+        fits = n_states * n_actions < np.iinfo(np.int32).max
+        succ = np.array(succ, dtype=np.int32 if fits else np.int64)  # a copy, never an alias
+        del successors  # (a caller that holds no reference frees its array now)
+        W = _as_float_array("weights", weights, 2)
+        if W.shape != (n_actions, n_actions):
+            raise ValueError(
+                f"weights must have shape (A, A) = ({n_actions}, {n_actions}), got {W.shape}"
+            )
+        if np.any(W < 0):
+            a, b = (int(i) for i in np.argwhere(W < 0)[0])
+            raise ValueError(f"weights must be non-negative: weights[{a}, {b}] = {W[a, b]:g}")
+        sums = W.sum(axis=1)
+        if np.any(np.abs(sums - 1.0) > ROW_SUM_TOL):
+            a = int(np.argmax(np.abs(sums - 1.0)))
+            raise ValueError(f"weights' rows must sum to one: row {a} sums to {sums[a]:.12g}")
+        SharedSuccessors.check_form(W)
+        if not isinstance(sparse, (bool, np.bool_)):
+            raise TypeError(f"sparse must be True or False, got {sparse!r}")
+        flat = _successor_csr(succ, W)
+        if sparse:
+            transitions: Any = flat
+        else:
+            transitions = flat.toarray().reshape(n_states, n_actions, n_states)
+        mdp = cls(transitions, features, p0, n_actions=n_actions, kernel=kernel)
+        return mdp._attach(SharedSuccessors(_readonly(succ), _readonly(W)))
+
+    def _attach(self, shared: SharedSuccessors | None) -> TabularMDP:
+        """Let the products use ``shared`` (only with ``kernel="auto"``); returns the model."""
+        if shared is not None and self.kernel == "auto":
+            object.__setattr__(self, "_shared", shared)
+        return self
+
+    @property
+    def shared_successors(self) -> SharedSuccessors | None:
+        """The factoring the products use (:meth:`from_successors`, ``kernel="auto"``), or None."""
+        return self._shared
+
     # ------------------------------------------------------------------ sizes
     @property
     def n_states(self) -> int:
@@ -559,13 +893,13 @@ class TabularMDP:
         """The same dynamics and ``p0`` with another feature matrix ``(S, K')``."""
         return TabularMDP(
             self.transitions, features, self.p0, n_actions=self.n_actions, kernel=self.kernel
-        )
+        )._attach(self._shared)
 
     def with_p0(self, p0: np.ndarray) -> TabularMDP:
         """The same dynamics and features with another initial distribution."""
         return TabularMDP(
             self.transitions, self.features, p0, n_actions=self.n_actions, kernel=self.kernel
-        )
+        )._attach(self._shared)
 
     # ------------------------------------------------------------- primitives
     def _check_values(self, V: np.ndarray, name: str = "V") -> np.ndarray:
@@ -610,6 +944,10 @@ class TabularMDP:
         if out is not None and V.ndim != 1:
             raise ValueError("out is only supported for a vector V of shape (S,)")
         out = self._out(out, shape)
+        if self._shared is not None and V.ndim == 1:
+            return self.expect_into(
+                np.ascontiguousarray(V), np.empty(shape) if out is None else out
+            )
         if self._csr_kernel and V.ndim == 1:
             V = np.ascontiguousarray(V)
             if out is None:
@@ -629,7 +967,16 @@ class TabularMDP:
         be a C-contiguous float64 vector of length S and ``out`` a C-contiguous float64 array.
         The result is :meth:`expect`'s, bit for bit (large models use the same threads).
         """
-        if self._expect_vec is None:  # the dense kernel
+        shared = self._shared
+        if shared is not None:  # the factoring, in (parallel) blocks of states
+
+            def rows(start: int, stop: int) -> None:
+                for a in range(start, stop, SUB_BLOCK):  # (a block's rows stay in the cache)
+                    b = min(a + SUB_BLOCK, stop)
+                    shared.expect_rows(V, a, b, out[a:b])
+
+            in_row_blocks(rows, self.n_states, out.size)
+        elif self._expect_vec is None:  # the dense kernel
             out[...] = self.expect(V)
         else:
             self._expect_vec(V, out.reshape(-1))  # a view: out is C-contiguous
@@ -643,6 +990,8 @@ class TabularMDP:
         the result is the same bit for bit. Nothing is checked: ``V`` must be a C-contiguous
         float64 vector of length S and ``out`` a C-contiguous float64 array.
         """
+        if self._shared is not None:
+            return self._shared.expect_rows(V, start, stop, out)
         A = self.n_actions
         flat = out.reshape(-1)  # a view: out is C-contiguous
         if self._rows_kernel:
@@ -736,6 +1085,9 @@ class TabularMDP:
                 f"d must have shape (S, A) = ({self.n_states}, {self.n_actions}), got {d.shape}"
             )
         out = self._out(out, (self.n_states,))
+        if self._shared is not None:
+            d = np.ascontiguousarray(d)
+            return self._shared.push(d, np.empty(self.n_states) if out is None else out)
         flat = d.reshape(-1)  # (a copy if d is not C-contiguous)
         if self._csr_kernel:
             if self._push_vec is None:

@@ -15,7 +15,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from irltools._validate import as_array, float_array
-from irltools.mdp import OwnedCSR, TabularMDP
+from irltools.mdp import TabularMDP
 
 __all__ = [
     "ACTIONS",
@@ -157,63 +157,6 @@ def block_features(size: int, block: int) -> np.ndarray:
     return np.eye(n * n)[(rows // block) * n + cols // block]
 
 
-_CHUNK_STATES = 2**15
-"""States per block in :func:`_slip_transitions` (bounds its work arrays to a few MB)."""
-
-
-def _slip_transitions(nxt: np.ndarray, weights: np.ndarray) -> sp.csr_array:
-    """The ``(S·A, S)`` CSR transitions of "take action ``b`` with probability ``W[a, b]``".
-
-    Row ``s·A + a`` puts weight ``weights[a, b]`` on ``nxt[s, b]`` for every ``b``. The CSR
-    arrays are written block by block of states, with no ``S·A·A`` intermediate: in each row
-    the successors are sorted (ties in action order), the weights of equal successors are
-    added in action order and zero sums are dropped, so the result is the canonical CSR
-    (sorted, no duplicates, no stored zeros) of ``Σ_b W[a, b]·[s' = nxt[s, b]]``, entry for
-    entry and bit for bit what summing the ``A`` entries of a row one by one gives. Indices
-    are int32 when they fit. The matrix is handed to :class:`~irltools.mdp.TabularMDP`
-    without a copy (nothing else holds it).
-    """
-    n_states, n_actions = nxt.shape
-    n_rows = n_states * n_actions
-    bound = n_rows * n_actions  # at most A entries per row
-    fits = max(bound, n_states) < np.iinfo(np.int32).max
-    idx = np.int32 if fits else np.int64
-    data = np.empty(bound)
-    indices = np.empty(bound, dtype=idx)
-    indptr = np.zeros(n_rows + 1, dtype=idx)
-    filled = 0
-    for s0 in range(0, n_states, _CHUNK_STATES):
-        nx = nxt[s0 : s0 + _CHUNK_STATES]
-        n = nx.shape[0]
-        order = np.argsort(nx, axis=1, kind="stable")  # successors ascending, ties by action
-        succ = np.take_along_axis(nx, order, axis=1)
-        # Arrays below are (position, state, action); position p of state s is its p-th
-        # smallest successor succ[s, p], reached by action order[s, p].
-        new = np.ones((n_actions, n, 1), dtype=bool)  # p starts a new successor
-        new[1:, :, 0] = (succ[:, 1:] != succ[:, :-1]).T
-        # acc[p, s, a]: the weights for action a of the positions ≤ p with p's successor,
-        # added in position order; at the last such position, that successor's probability
-        acc = np.take(weights.T, order.T, axis=0)  # weights[a, order[s, p]]
-        for p in range(1, n_actions):
-            np.add(acc[p], acc[p - 1], out=acc[p], where=~new[p])
-        last = np.ones_like(new)
-        last[:-1] = new[1:]
-        keep = last & (acc != 0.0)
-        m = int(np.count_nonzero(keep))
-        kept = keep.transpose(1, 2, 0)  # the CSR order: state, then action, then successor
-        data[filled : filled + m] = acc.transpose(1, 2, 0)[kept]
-        indices[filled : filled + m] = np.broadcast_to(succ[:, None, :], kept.shape)[kept]
-        counts = indptr[s0 * n_actions + 1 : (s0 + n) * n_actions + 1].reshape(n, n_actions)
-        np.sum(keep, axis=0, dtype=idx, out=counts)  # entries of every row
-        filled += m
-    np.cumsum(indptr, out=indptr)
-    if filled < bound // 2:  # mostly unused (no slip): keep only what is used
-        data, indices = data[:filled].copy(), indices[:filled].copy()
-    else:  # the unused tail is never written, so it takes no memory
-        data, indices = data[:filled], indices[:filled]
-    return OwnedCSR((data, indices, indptr), shape=(n_rows, n_states))
-
-
 def gridworld(
     size: int,
     *,
@@ -271,21 +214,18 @@ def gridworld(
     slip = check_probability(slip, "slip")
     if slip_mode not in ("any", "other"):
         raise ValueError(f"slip_mode must be 'any' or 'other', got {slip_mode!r}")
-    nxt = grid_moves(size, walls)
-    n_states, n_actions = nxt.shape
+    n_states, n_actions = _check_size(size) ** 2, len(ACTIONS)
     # Row s·A + a holds the A successors nxt[s, b] with weight (1 − slip)·[a = b] + slip / A
     # ("any") or (1 − slip)·[a = b] + slip·[a ≠ b] / (A − 1) ("other"); duplicate successors
-    # (an edge, a wall) are added up and zero weights dropped (_slip_transitions).
+    # (an edge, a wall) are added up and zero weights dropped (TabularMDP.from_successors,
+    # whose products use this factoring).
     eye = np.eye(n_actions)
     if slip_mode == "any":
         weights = np.full((n_actions, n_actions), slip / n_actions) + (1.0 - slip) * eye
     else:
         weights = (1.0 - eye) * (slip / (n_actions - 1)) + (1.0 - slip) * eye
-    flat = _slip_transitions(nxt, weights)
-    del nxt  # (S, A) successors: not needed any more
     if sparse is None:
         sparse = n_states > SPARSE_ABOVE
-    transitions = flat if sparse else flat.toarray().reshape(n_states, n_actions, n_states)
 
     rows, cols = np.divmod(np.arange(n_states), size)
     if isinstance(features, str):
@@ -317,7 +257,10 @@ def gridworld(
         p0_arr[p0] = 1.0
     else:
         p0_arr = p0  # TabularMDP checks it, by name
-    return TabularMDP(transitions, feats, p0_arr, n_actions=n_actions)
+    # (no reference to grid_moves' array is kept here, so the model's own copy replaces it)
+    return TabularMDP.from_successors(
+        grid_moves(size, walls), weights, feats, p0_arr, sparse=bool(sparse)
+    )
 
 
 # --------------------------------------------------------------------------- Objectworld
