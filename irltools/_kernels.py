@@ -14,6 +14,13 @@ each is computed here:
 * :func:`visits`: ``D_t(s) π_t(a | s)`` for the forward pass, with ``π_t`` recomputed from
   ``V_{t+1}`` and the stored ``V_t`` when the backward pass did not keep the policy.
 
+On a model with shared successors (:attr:`irltools.mdp.TabularMDP.factored_products`) the
+causal backup is ``E_t(s, a) = keep·V_{t+1}(σ(s, a)) + (N V_{t+1})(s)`` and its second term
+does not depend on the action, so ``e^{E_t(s, a)}`` factors into a per-state number and
+``q(σ(s, a))`` with ``q = e^{keep·V_{t+1}}``: the causal steps then take one exponential per
+state instead of one per ``(s, a)`` and never form ``E_t`` (:func:`keep_exp`,
+:func:`shared_causal_values`, :func:`shared_causal_step`, :func:`shared_causal_visits`).
+
 A state whose shifted sum is too small to trust (below :data:`TINY`, a reward range of
 hundreds) makes that step fall back to exact log space (:func:`exact_step`:
 :meth:`TabularMDP.log_expect_exp` and a per-state log-sum-exp), so rewards of any finite
@@ -131,7 +138,7 @@ def soft_step(
     if not want_policy:
         values = causal_values if causal else soft_values
         return values(mdp, r, v_next, out, work), None
-    shared = mdp.shared_successors
+    shared = mdp.shared_successors if mdp.factored_products else None
     if causal and shared is not None:
         return shared_causal_step(mdp, shared, r, v_next, out)
     if causal:
@@ -230,7 +237,7 @@ def causal_values(
     large models, with the same result in any number of blocks.
     """
     S, A = mdp.n_states, mdp.n_actions
-    if mdp.shared_successors is not None:
+    if mdp.factored_products:
         return shared_causal_values(mdp, mdp.shared_successors, r, v_next, out, work)
     shift = v_next.max()
     z_s = np.empty(S) if work is None else work.s2
@@ -397,7 +404,7 @@ def action_sum(mdp: TabularMDP) -> Any:
     op = _ACTION_SUMS.get(mdp)
     if op is None:
         S, A = mdp.n_states, mdp.n_actions
-        shared = mdp.shared_successors
+        shared = mdp.shared_successors if mdp.factored_products else None
         if shared is not None:  # Σ_a P(s' | s, a) = Σ_b (keep + A·slip_b)·[s' = σ(s, b)]
             op = sp.csr_array(shared.successor_counts * shared.keep + shared.noise_matrix * A)
         elif mdp.is_sparse:
@@ -430,7 +437,7 @@ def visits(
     (its (S, A) array) and the intermediate (S,) arrays.
     """
     S = mdp.n_states
-    shared = mdp.shared_successors
+    shared = mdp.shared_successors if mdp.factored_products else None
     if causal and shared is not None:
         d = shared_causal_visits(mdp, shared, r, v_next, v_t, D_t, work)
         if d is not None:

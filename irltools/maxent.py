@@ -46,7 +46,9 @@ Both passes reach the dynamics only through :meth:`TabularMDP.expect`,
 models with a million states. This module writes the recursions; one step of each (in log
 space, with shifted exponentials, an exact log-space fallback for rewards of any finite
 scale, reused work arrays and parallel row blocks on large models) is computed by the private
-module ``irltools._kernels``.
+module ``irltools._kernels``; on a large model whose actions share successors (every large
+gridworld) the causal step needs no ``S·A`` array at all
+(:attr:`~irltools.mdp.TabularMDP.factored_products`).
 
 The backward pass always stores ``V_t`` (``T × S`` numbers). It stores the policy of every
 step (``(T−1) × S × A`` numbers) only when that is small (at most

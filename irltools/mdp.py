@@ -20,6 +20,12 @@ reaches the dynamics only through two primitives,
 
 so dense and sparse models give the same answers through the same code.
 
+A model whose actions share each state's successors and whose slip does not depend on the
+action (:meth:`TabularMDP.from_successors`, :class:`SharedSuccessors`: every gridworld of
+:mod:`irltools.worlds`) can multiply without its ``(S·A) × S`` matrix, through a gather and
+two ``S × S`` matrices with at most ``A`` entries a row; large models do so
+(:attr:`TabularMDP.factored_products`), with the same results up to rounding.
+
 On large sparse models (at least :data:`PARALLEL_MIN_NNZ` stored transition probabilities) a
 product is cut into row chunks of equal work, shared by one thread per usable CPU (at most
 :data:`MAX_THREADS`), which take the chunks as they become free: SciPy's sparse kernels release
@@ -55,6 +61,7 @@ except ImportError:  # pragma: no cover - a SciPy without it falls back to ``csr
     _csr_matvec_kernel = None
 
 __all__ = [
+    "FACTORED_MIN_ROWS",
     "MAX_THREADS",
     "PARALLEL_MIN_NNZ",
     "OwnedCSR",
@@ -383,6 +390,12 @@ def _successor_csr(nxt: np.ndarray, weights: np.ndarray) -> OwnedCSR:
 
 SUB_BLOCK = 16384
 """States per piece of a product on shared successors (their ``S·A`` numbers stay in cache)."""
+
+FACTORED_MIN_ROWS = 2**15
+"""A model's shared successors are used (:attr:`TabularMDP.factored_products`) when it has at
+least this many rows ``(s, a)``: about an 81×81 gridworld (measured: the factored and the
+plain products are as fast at 64×64; on a 32×32 grid the factored ones take 1.4 times as long,
+being several NumPy calls instead of one)."""
 
 SHARED_FORM_TOL = 1e-12
 """How far ``weights`` may be from ``keep·I + 1·slipᵀ`` (rounding) in :class:`SharedSuccessors`."""
@@ -830,8 +843,24 @@ class TabularMDP:
 
     @property
     def shared_successors(self) -> SharedSuccessors | None:
-        """The factoring the products use (:meth:`from_successors`, ``kernel="auto"``), or None."""
+        """The factoring of a :meth:`from_successors` model with ``kernel="auto"``, else None.
+
+        It is used (:attr:`factored_products`) when the model has at least
+        :data:`FACTORED_MIN_ROWS` rows ``(s, a)``; below that one product with the stored
+        transitions makes fewer NumPy calls and is faster.
+        """
         return self._shared
+
+    @property
+    def factored_products(self) -> bool:
+        """Whether the products (and the passes of :mod:`irltools.maxent`) use the factoring.
+
+        True for a model with :attr:`shared_successors` and at least
+        :data:`FACTORED_MIN_ROWS` rows ``(s, a)``: then :meth:`expect` of a vector and
+        :meth:`push` multiply through it, and so do the MaxEnt passes; their results agree
+        with the stored transitions' up to rounding. Smaller models multiply as any other.
+        """
+        return self._shared is not None and self._flat.shape[0] >= FACTORED_MIN_ROWS
 
     # ------------------------------------------------------------------ sizes
     @property
@@ -944,7 +973,7 @@ class TabularMDP:
         if out is not None and V.ndim != 1:
             raise ValueError("out is only supported for a vector V of shape (S,)")
         out = self._out(out, shape)
-        if self._shared is not None and V.ndim == 1:
+        if V.ndim == 1 and self.factored_products:
             return self.expect_into(
                 np.ascontiguousarray(V), np.empty(shape) if out is None else out
             )
@@ -967,7 +996,7 @@ class TabularMDP:
         be a C-contiguous float64 vector of length S and ``out`` a C-contiguous float64 array.
         The result is :meth:`expect`'s, bit for bit (large models use the same threads).
         """
-        shared = self._shared
+        shared = self._shared if self.factored_products else None
         if shared is not None:  # the factoring, in (parallel) blocks of states
 
             def rows(start: int, stop: int) -> None:
@@ -990,7 +1019,7 @@ class TabularMDP:
         the result is the same bit for bit. Nothing is checked: ``V`` must be a C-contiguous
         float64 vector of length S and ``out`` a C-contiguous float64 array.
         """
-        if self._shared is not None:
+        if self.factored_products:
             return self._shared.expect_rows(V, start, stop, out)
         A = self.n_actions
         flat = out.reshape(-1)  # a view: out is C-contiguous
@@ -1085,7 +1114,7 @@ class TabularMDP:
                 f"d must have shape (S, A) = ({self.n_states}, {self.n_actions}), got {d.shape}"
             )
         out = self._out(out, (self.n_states,))
-        if self._shared is not None:
+        if self.factored_products:
             d = np.ascontiguousarray(d)
             return self._shared.push(d, np.empty(self.n_states) if out is None else out)
         flat = d.reshape(-1)  # (a copy if d is not C-contiguous)

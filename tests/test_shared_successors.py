@@ -60,6 +60,13 @@ CASES = [
 ]
 
 
+def factor_every_model(monkeypatch):
+    """Let expect and push use the factoring on models of any size (not only large ones)."""
+    import irltools.mdp as mdp_module
+
+    monkeypatch.setattr(mdp_module, "FACTORED_MIN_ROWS", 0)
+
+
 def models(succ, W):
     """The same dynamics four ways: factored (sparse and dense storage), plain CSR, dense."""
     S = succ.shape[0]
@@ -72,7 +79,8 @@ def models(succ, W):
 
 
 @pytest.mark.parametrize("name", [name for name, _ in CASES])
-def test_factored_products_equal_the_plain_ones(name):
+def test_factored_products_equal_the_plain_ones(name, monkeypatch):
+    factor_every_model(monkeypatch)
     rng = np.random.default_rng(11)
     succ, W = dict(CASES)[name](rng)
     P = definition(succ, W)
@@ -132,7 +140,10 @@ def test_the_factoring_and_its_operators_follow_the_definition(name):
 @pytest.mark.parametrize("name", [name for name, _ in CASES])
 @pytest.mark.parametrize("scale", [1.0, 1e3])  # 1e3: some steps take the exact log route
 @pytest.mark.parametrize("causal", [False, True])
-def test_passes_agree_factored_dense_and_sparse(name, scale, causal):
+@pytest.mark.parametrize("everywhere", [False, True])
+def test_passes_agree_factored_dense_and_sparse(name, scale, causal, everywhere, monkeypatch):
+    if everywhere:
+        factor_every_model(monkeypatch)
     rng = np.random.default_rng(13)
     succ, W = dict(CASES)[name](rng)
     S = succ.shape[0]
@@ -168,6 +179,7 @@ def force_threads(monkeypatch, n_threads):
 def test_threads_and_pieces_do_not_change_a_bit(monkeypatch, n_threads):
     import irltools.mdp as mdp_module
 
+    factor_every_model(monkeypatch)
     rng = np.random.default_rng(14)
     mdp = gridworld(9, slip=0.3, sparse=True)
     S, A = mdp.n_states, mdp.n_actions
@@ -197,6 +209,31 @@ def test_gridworld_declares_its_factoring_and_keeps_it():
     assert mdp.with_p0(np.eye(16)[3]).shared_successors is shared
     plain = TabularMDP(mdp.transitions, mdp.features, mdp.p0, n_actions=5)
     assert plain.shared_successors is None  # a plain constructor never factors
+
+
+def test_only_large_models_factor_their_products_by_default():
+    # (the rounding of a factored product differs from the stored matrix's in the last bits;
+    # a small model's products and passes are those of the plain model, bit for bit)
+    rng = np.random.default_rng(15)
+    for size, factored in ((32, False), (82, True)):
+        mdp = gridworld(size, slip=0.3, features="coords")
+        assert mdp.factored_products == factored
+        plain = TabularMDP(mdp.transitions, mdp.features, mdp.p0, n_actions=5, kernel="sparse")
+        V = rng.normal(size=mdp.n_states)
+        d = rng.random((mdp.n_states, 5))
+        shared = mdp.shared_successors
+        E = shared.keep * V[shared.successors] + (V[shared.successors] @ shared.slip)[:, None]
+        same = np.array_equal(mdp.expect(V), plain.expect(V))
+        assert same != factored
+        assert_allclose(mdp.expect(V), E, rtol=1e-13, atol=1e-13)
+        assert np.array_equal(mdp.push(d), plain.push(d)) != factored
+        r = np.linspace(-1.0, 1.0, mdp.n_states)
+        for causal in (False, True):
+            for store in (False, True):
+                D = expected_svf(mdp, r, 4, causal=causal, store_policy=store)
+                D_plain = expected_svf(plain, r, 4, causal=causal, store_policy=store)
+                assert np.array_equal(D, D_plain) != factored
+                assert_allclose(D, D_plain, rtol=0, atol=1e-12)
 
 
 BAD = [
