@@ -164,7 +164,7 @@ def one_size(size: int, T: int, max_threads: int, causal: int = 0, plain: int = 
         mdp = TabularMDP(mdp.transitions, mdp.features, mdp.p0, n_actions=5, kernel="sparse")
     threads = irltools.mdp._n_blocks(mdp._flat.nnz)
     r = grid_reward(size)
-    repeat = 3 if size * size * T <= 512 * 512 * 50 else 1
+    repeat = 3 if size * size * T <= 512 * 512 * 50 else 2  # best of 2 on a shared machine
     causal = bool(causal)
     D = expected_svf(mdp, r, T, causal=causal, store_policy=False)
     t, cpu = best_times(

@@ -74,7 +74,7 @@ from irltools.maxent import (
     maxent_irl,
     start_distribution,
 )
-from irltools.mdp import TabularMDP
+from irltools.mdp import SharedSuccessors, TabularMDP
 from irltools.metrics import (
     exact_mean,
     expected_value_difference,
@@ -180,6 +180,7 @@ __all__ = [
     "ObjectWorld",
     "PlanResult",
     "SampledMaxEntResult",
+    "SharedSuccessors",
     "TabularMDP",
     "action_counts",
     "action_log_likelihood",

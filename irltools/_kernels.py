@@ -383,8 +383,10 @@ def shared_causal_visits(
         ub = u[start:stop]
         np.exp(ub, out=ub)
         ub *= D_t[start:stop]
-        block = shared.gather(q, start, stop, d[start:stop])
-        block *= ub[:, None]
+        for a in range(start, stop, SUB_BLOCK):  # pieces whose S·A numbers stay in the cache
+            b = min(a + SUB_BLOCK, stop)
+            block = shared.gather(q, a, b, d[a:b])
+            block *= u[a:b, None]
 
     per_state(mdp, rows)
     return d
