@@ -257,9 +257,10 @@ def gridworld(
         p0_arr[p0] = 1.0
     else:
         p0_arr = p0  # TabularMDP checks it, by name
-    # (no reference to grid_moves' array is kept here, so the model's own copy replaces it)
+    # int32 successors: the model copies them, and while it is built (a million states: the
+    # 320 MB of transitions) this copy and the model's take 40 MB, as grid_moves' int64 did
     return TabularMDP.from_successors(
-        grid_moves(size, walls), weights, feats, p0_arr, sparse=bool(sparse)
+        grid_moves(size, walls).astype(np.int32), weights, feats, p0_arr, sparse=bool(sparse)
     )
 
 
