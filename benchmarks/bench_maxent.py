@@ -3,7 +3,7 @@ about time.
 
 Run from the repository root::
 
-    python benchmarks/bench_maxent.py            # everything (about two minutes)
+    python benchmarks/bench_maxent.py            # everything (about 12 minutes, two cores)
     python benchmarks/bench_maxent.py --quick    # skip the 1024×1024 grids
 
 1. The reference problem: one ``expected_svf`` on a 32×32 gridworld, five actions, slip 0.3,
@@ -16,14 +16,19 @@ Run from the repository root::
    ``store_policy=False`` (the policy of each step recomputed in the forward pass, as the large
    grids must): wall and CPU time, CPU time / (S·T), the number of threads a large product may
    use, and the peak memory of the call (``tracemalloc``, a separate run) next to the
-   ``T × S`` doubles of ``V_t`` it must hold. Products with at least
+   ``T × S`` doubles of ``V_t`` it must hold; times are the best of 3 runs (2 for the
+   1024×1024 grids). Products with at least
    :data:`irltools.mdp.PARALLEL_MIN_NNZ` stored entries (the 512×512 and 1024×1024 grids, not
    the 128×128 one) run in up to :data:`irltools.mdp.MAX_THREADS` parallel row blocks, one per
    usable CPU; the 1024×1024, ``T = 100`` rows are repeated with one thread
    (``MAX_THREADS = 1``) for comparison. CPU time counts every thread, so with two threads it
    exceeds the wall time. The 512×512 and 1024×1024, ``T = 100`` rows are run for both
    passes, the 2008 one and the causal one (``causal=True``; target: within 1.3× of the 2008
-   pass).
+   pass), and each with both kernels: ``shared``, the gridworld's own factoring
+   (:meth:`irltools.mdp.TabularMDP.from_successors`, used from
+   :data:`irltools.mdp.FACTORED_MIN_ROWS` rows on), and ``CSR``, the same model multiplied
+   through its stored ``(S·A) × S`` transitions (``kernel="sparse"``, the products before the
+   factoring: the "before" figures); the ratios causal / 2008 are printed at the end.
 3. A full ``maxent_irl`` fit on a 10×10 grid (the chapter 4 widget's problem).
 
 Times are the best of several runs (wall clock, ``time.perf_counter``; CPU,
