@@ -438,9 +438,18 @@ class SharedSuccessors:
     """
 
     def __init__(self, successors: np.ndarray, weights: np.ndarray) -> None:
+        if not (
+            isinstance(successors, np.ndarray)
+            and successors.ndim == 2
+            and np.issubdtype(successors.dtype, np.integer)
+        ):
+            raise TypeError("successors must be an (S, A) integer array; use from_successors")
+        A = successors.shape[1]
+        if not (isinstance(weights, np.ndarray) and weights.shape == (A, A)):
+            raise ValueError(f"weights must be an ({A}, {A}) array; use from_successors")
+        self.check_form(weights)
         self.successors = successors
         self.weights = weights
-        A = weights.shape[0]
         off = weights[(np.arange(A) + 1) % A, np.arange(A)] if A > 1 else np.zeros(1)
         self.slip = _readonly(off.copy())
         self.keep = float(weights[0, 0] - off[0])

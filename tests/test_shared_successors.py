@@ -277,3 +277,7 @@ def test_from_successors_checks_sparse_features_p0_and_kernel():
     with pytest.raises(ValueError, match="dense transitions"):
         TabularMDP.from_successors(succ, W, np.eye(2), [1.0, 0.0], kernel="dense")
     SharedSuccessors.check_form(form(0.5, [0.25, 0.25]))  # of the form: no error
+    with pytest.raises(TypeError, match="successors"):
+        SharedSuccessors(np.zeros((2, 2)), np.eye(2))
+    with pytest.raises(ValueError, match="weights"):
+        SharedSuccessors(np.zeros((2, 2), dtype=int), np.eye(3))
