@@ -34,8 +34,9 @@ import matplotlib as mpl
 import matplotlib.pyplot as plt
 import numpy as np
 from cycler import cycler
+from matplotlib.artist import Artist
 from matplotlib.axes import Axes
-from matplotlib.collections import PatchCollection
+from matplotlib.collections import LineCollection, PatchCollection
 from matplotlib.colors import ListedColormap, Normalize, TwoSlopeNorm
 from matplotlib.patches import Circle, FancyArrow, Patch
 
@@ -168,34 +169,60 @@ def _edge_width(size: int, base: float) -> float:
     return base * min(1.0, 10.0 / size)
 
 
+class _CellLines(Artist):
+    """The faint cell boundaries of a grid, drawn as one ``LineCollection``.
+
+    The same pixels as ``ax.grid`` on minor ticks at the cell edges, without the two Tick
+    objects (five artists each) per edge that those cost to build and lay out on every
+    figure. Kept out of ``ax.collections`` and ``ax.lines``: it is part of the axes' frame.
+    """
+
+    def __init__(self, size: int, colour: Any, linewidth: float) -> None:
+        super().__init__()
+        edges = np.arange(-0.5, size, 1.0)
+        lo, hi = -0.5, size - 0.5
+        segments = [[(x, lo), (x, hi)] for x in edges] + [[(lo, y), (hi, y)] for y in edges]
+        self.lines = LineCollection(
+            segments, colors=colour, linewidths=linewidth, capstyle="projecting"
+        )
+
+    def draw(self, renderer: Any) -> None:
+        if not self.get_visible():
+            return
+        self.lines.axes = self.axes
+        self.lines.set_transform(self.axes.transData)
+        self.lines.set_clip_box(self.get_clip_box())
+        self.lines.set_clip_path(self.get_clip_path())
+        self.lines.draw(renderer)
+        self.stale = False
+
+
 def grid_axes(ax: Axes, size: int, *, lines: bool | None = None) -> Axes:
     """Set up ``ax`` for a ``size×size`` grid: limits, row 0 on top, equal aspect, cell lines.
 
     Cell indices are shown as ticks on grids up to 10 cells wide; faint cell boundaries
     (``lines``, default for grids up to 20 wide) are drawn white over an image, grey
-    otherwise.
+    otherwise (one collection, below the other artists when there is no image).
     """
     size = _check_size(size)
     ax.set_xlim(-0.5, size - 0.5)
     ax.set_ylim(size - 0.5, -0.5)
     ax.set_aspect("equal")
+    ax.tick_params(which="both", length=0, pad=2)  # before the ticks exist: fewer updates
     ticks = np.arange(size) if size <= 10 else []
     ax.set_xticks(ticks)
     ax.set_yticks(ticks)
-    ax.tick_params(which="both", length=0, pad=2)
     for spine in ax.spines.values():
         spine.set_visible(False)
+    ax.grid(False)
+    for old in [a for a in ax.artists if isinstance(a, _CellLines)]:
+        old.remove()
     if lines is None:
         lines = size <= 20
     if lines:
-        edges = np.arange(-0.5, size, 1.0)
-        ax.set_xticks(edges, minor=True)
-        ax.set_yticks(edges, minor=True)
-        colour = "white" if ax.images else "0.85"
-        ax.grid(which="minor", color=colour, linewidth=0.6)
-        ax.grid(which="major", visible=False)
-    else:
-        ax.grid(False)
+        cell_lines = _CellLines(size, "white" if ax.images else "0.85", 0.6)
+        cell_lines.set_zorder(2.5 if ax.images else 0.5)  # where the axis grid would be
+        ax.add_artist(cell_lines)
     ax.set_axisbelow(not ax.images)
     return ax
 

@@ -221,6 +221,67 @@ def _as_figure(result: Any, before: set[int]) -> Figure:
     )
 
 
+def _merge_minor_ticks(fig: Figure) -> None:
+    """Draw the unlabelled minor ticks of each log axis as one line of tick marks.
+
+    Matplotlib builds a ``Tick`` (five artists, each with its own transforms, font lookups
+    and text layout) for every minor tick, about 2 ms apiece: a log-log plot over a few
+    decades spends half its drawing time on them. Where the minor ticks carry no labels
+    (the axis spans more than about a decade) and no grid lines, this replaces them by one
+    ``Line2D`` of the same markers at the same places, drawn just after the axis: the same
+    pixels. Axes whose limits the drawing may still change (a fixed aspect) are left alone.
+    """
+    import numpy as np
+    from matplotlib.artist import Artist
+    from matplotlib.lines import Line2D
+    from matplotlib.ticker import NullLocator
+
+    class _Marks(Artist):
+        def __init__(self, lines: list) -> None:
+            super().__init__()
+            self.lines = lines
+
+        def draw(self, renderer: Any) -> None:
+            for line in self.lines:
+                line.draw(renderer)
+            self.stale = False
+
+    for ax in fig.axes:
+        if ax.get_aspect() != "auto":
+            continue
+        for axis in (ax.xaxis, ax.yaxis):
+            if axis.get_scale() != "log" or isinstance(axis.get_minor_locator(), NullLocator):
+                continue
+            scale = axis.get_transform()
+            lo, hi = sorted(scale.transform(list(axis.get_view_interval())))
+            locs = [
+                x
+                for x in axis.get_minorticklocs()
+                if lo - 1e-10 * (hi - lo) <= scale.transform(x) <= hi + 1e-10 * (hi - lo)
+            ]
+            if not locs or any(axis.get_minor_formatter().format_ticks(locs)):
+                continue
+            tick = axis.get_minor_ticks(1)[0]
+            if tick.gridline.get_visible():  # minor grid lines: left to matplotlib
+                continue
+            lines = []
+            for mark in (tick.tick1line, tick.tick2line):
+                if not mark.get_visible():
+                    continue
+                line = Line2D([], [])
+                line.update_from(mark)
+                line.set_transform(mark.get_transform())
+                line.set_clip_on(False)
+                at = mark.get_xdata() if axis is ax.yaxis else mark.get_ydata()
+                fixed = np.full(len(locs), at[0])
+                line.set_data((fixed, locs) if axis is ax.yaxis else (locs, fixed))
+                lines.append(line)
+            axis.set_minor_locator(NullLocator())
+            marks = _Marks(lines)
+            marks.set_zorder(axis.get_zorder() + 1e-6)
+            ax.add_artist(marks)
+
+
 def tight_image(fig: Figure) -> Any:
     """The figure drawn once, cropped to its tight bounding box, as an RGBA ``PIL.Image``.
 
@@ -230,10 +291,15 @@ def tight_image(fig: Figure) -> Any:
     background where the margin (``savefig.pad_inches``) reaches past the canvas. Where an
     artist itself lies outside the canvas (so that one drawing cannot show it), it falls back
     to ``savefig``.
+
+    The unlabelled minor ticks of log axes are first merged into one artist per axis
+    (the same pixels, a fraction of the drawing time); the figure is meant to be closed
+    afterwards.
     """
     import numpy as np
     from PIL import Image
 
+    _merge_minor_ticks(fig)
     fig.canvas.draw()
     box = fig.get_tightbbox(fig.canvas.get_renderer())
     pixels = np.asarray(fig.canvas.buffer_rgba())
