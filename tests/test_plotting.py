@@ -265,3 +265,34 @@ def test_subplots_shape():
     assert axes.shape == (2, 3)
     _, ax = subplots()
     assert isinstance(ax, Axes)
+
+
+# ---------------------------------------------------------------------------- cell lines
+def _drawn(ax) -> np.ndarray:
+    ax.figure.canvas.draw()
+    return np.asarray(ax.figure.canvas.buffer_rgba()).copy()
+
+
+@pytest.mark.parametrize("image", [True, False])
+def test_cell_lines_are_the_pixels_of_a_grid_on_minor_ticks(image):
+    """One collection of cell lines draws what ``ax.grid`` on minor ticks at the edges draws."""
+    values = np.arange(36.0)
+    ax = plot_grid_values(values, 6) if image else plotting.grid_axes(subplots()[1], 6)
+    (lines,) = ax.artists
+    assert not ax.collections and not ax.lines  # not counted among the data's artists
+    ours = _drawn(ax)
+    ref = plot_grid_values(values, 6) if image else plotting.grid_axes(subplots()[1], 6)
+    ref.artists[0].remove()
+    edges = np.arange(-0.5, 6, 1.0)
+    ref.set_xticks(edges, minor=True)
+    ref.set_yticks(edges, minor=True)
+    ref.tick_params(which="both", length=0)
+    ref.grid(which="minor", color="white" if image else "0.85", linewidth=0.6)
+    ref.grid(which="major", visible=False)
+    np.testing.assert_array_equal(ours, _drawn(ref))
+    plotting.grid_axes(ax, 6)  # set up again: still one set of lines
+    assert len(ax.artists) == 1
+    plotting.grid_axes(ax, 6, lines=False)
+    assert not ax.artists
+    assert (_drawn(ax) != ours).any()
+    plt.close("all")

@@ -369,3 +369,39 @@ def test_tight_image_falls_back_when_an_artist_is_outside_the_canvas():
     plt.close(fig)
     assert ours.shape[1] > width_px  # the legend was kept, not cut off at the canvas edge
     assert ours.shape == ref.shape
+
+
+def _canvas(fig) -> np.ndarray:
+    fig.canvas.draw()
+    return np.asarray(fig.canvas.buffer_rgba()).copy()
+
+
+def _log_figure(minor: bool = True):
+    fig, (ax1, ax2, ax3) = plt.subplots(1, 3, figsize=(9, 3), layout="constrained")
+    x = np.geomspace(64, 65536, 6)
+    ax1.loglog(x, x**1.5, "o-", label=r"$x^{1.5}$")  # minor ticks on both axes, unlabelled
+    ax1.legend()
+    ax2.semilogy(np.arange(10), np.geomspace(1e-2, 10, 10))
+    ax2.tick_params(which="both", right=True, direction="in")  # marks on both sides
+    ax3.semilogy(np.arange(10), np.geomspace(1, 5, 10))  # under a decade: labelled minor ticks
+    if not minor:
+        for ax in (ax1, ax2, ax3):
+            ax.minorticks_off()
+    return fig
+
+
+def test_merged_log_minor_ticks_draw_the_same_pixels():
+    from matplotlib.ticker import NullLocator
+
+    from irltools.widgets import _merge_minor_ticks
+
+    ref = _canvas(_log_figure())
+    fig = _log_figure()
+    _merge_minor_ticks(fig)
+    ax1, ax2, ax3 = fig.axes
+    merged = [isinstance(a.get_minor_locator(), NullLocator) for a in (ax1.xaxis, ax1.yaxis)]
+    assert merged == [True, True] and isinstance(ax2.yaxis.get_minor_locator(), NullLocator)
+    assert not isinstance(ax3.yaxis.get_minor_locator(), NullLocator)  # its labels stay
+    ours = _canvas(fig)
+    np.testing.assert_array_equal(ours, ref)
+    assert (ref != _canvas(_log_figure(minor=False))).any()  # the minor ticks are drawn
