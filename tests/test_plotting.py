@@ -278,7 +278,7 @@ def test_cell_lines_are_the_pixels_of_a_grid_on_minor_ticks(image):
     """One collection of cell lines draws what ``ax.grid`` on minor ticks at the edges draws."""
     values = np.arange(36.0)
     ax = plot_grid_values(values, 6) if image else plotting.grid_axes(subplots()[1], 6)
-    (lines,) = ax.artists
+    assert len(ax.artists) == 1
     assert not ax.collections and not ax.lines  # not counted among the data's artists
     ours = _drawn(ax)
     ref = plot_grid_values(values, 6) if image else plotting.grid_axes(subplots()[1], 6)
