@@ -73,6 +73,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import matplotlib.pyplot as plt
+from matplotlib.artist import Artist
 from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 
@@ -221,65 +222,143 @@ def _as_figure(result: Any, before: set[int]) -> Figure:
     )
 
 
-def _merge_minor_ticks(fig: Figure) -> None:
-    """Draw the unlabelled minor ticks of each log axis as one line of tick marks.
+class _MergedTicks:
+    """The ticks of one axis (major or minor) drawn by one artist instead of ``Tick`` objects.
 
-    Matplotlib builds a ``Tick`` (five artists, each with its own transforms, font lookups
-    and text layout) for every minor tick, about 2 ms apiece: a log-log plot over a few
-    decades spends half its drawing time on them. Where the minor ticks carry no labels
-    (the axis spans more than about a decade) and no grid lines, this replaces them by one
-    ``Line2D`` of the same markers at the same places, drawn just after the axis: the same
-    pixels. Axes whose limits the drawing may still change (a fixed aspect) are left alone.
+    Matplotlib builds a ``Tick`` (five artists, each with its transforms, font lookups and
+    text layout) for every tick and updates each of them in every layout pass and draw,
+    about 2 ms per tick and figure: the cell indices of three 6×6 grids or the minor ticks
+    of a log-log plot cost a third of the figure. The merged artist draws copies of the same
+    tick marks (one ``Line2D`` of markers per side) and labels (``Text``), and reports the
+    labels' extent, so that layouts and crops see the same boxes: the same pixels.
     """
-    import numpy as np
-    from matplotlib.artist import Artist
-    from matplotlib.lines import Line2D
-    from matplotlib.ticker import NullLocator
 
-    class _Marks(Artist):
-        def __init__(self, lines: list) -> None:
-            super().__init__()
-            self.lines = lines
+    def __init__(self, axis: Any, which: str) -> None:
+        self.axis, self.which = axis, which
+        minor = which == "minor"
+        self.locator = axis.get_minor_locator() if minor else axis.get_major_locator()
+        self.raw = self._raw()
+        ticks = [t for t in axis._update_ticks() if (t in axis.minorTicks) == minor]
+        self.ok = bool(ticks) and not any(t.gridline.get_visible() for t in ticks)
+        self.ok = self.ok and not (not minor and axis.label.get_text())  # its label moves
+        self.ok = self.ok and not (not minor and axis.offsetText.get_text())
+        if not self.ok:
+            return
+        self.artist = _TickArtist(ticks, axis is axis.axes.yaxis)
+        self.artist.set_zorder(axis.get_zorder() + 1e-6)  # just after the axis' own
 
-        def draw(self, renderer: Any) -> None:
-            for line in self.lines:
-                line.draw(renderer)
-            self.stale = False
+    def _raw(self) -> list[float]:
+        lo, hi = self.axis.get_view_interval()
+        return list(self.locator.tick_values(lo, hi))
 
+    def apply(self) -> None:
+        from matplotlib.ticker import NullLocator
+
+        setter = (
+            self.axis.set_minor_locator if self.which == "minor" else self.axis.set_major_locator
+        )
+        setter(NullLocator())
+        self.axis.axes.add_artist(self.artist)
+
+    def still_valid(self) -> bool:
+        """Whether the locator still puts the ticks there (a layout may change its room)."""
+        return self._raw() == self.raw
+
+    def undo(self) -> None:
+        setter = (
+            self.axis.set_minor_locator if self.which == "minor" else self.axis.set_major_locator
+        )
+        setter(self.locator)
+        self.artist.remove()
+
+
+class _TickArtist(Artist):
+    """Tick marks and labels copied from ``Tick`` objects, drawn together (see above)."""
+
+    def __init__(self, ticks: list, vertical: bool) -> None:
+        import numpy as np
+        from matplotlib.lines import Line2D
+        from matplotlib.text import Text
+
+        super().__init__()
+        self.set_clip_on(False)  # outside the axes, and counted in their tight box
+        self.parts: list[Any] = []
+        for side in ("tick1line", "tick2line"):
+            marks = [getattr(t, side) for t in ticks]
+            if not marks[0].get_visible() or marks[0].get_markersize() == 0:
+                continue
+            line = Line2D([], [])
+            line.update_from(marks[0])
+            line.set_transform(marks[0].get_transform())
+            line.set_clip_on(False)
+            xy = np.array([(m.get_xdata()[0], m.get_ydata()[0]) for m in marks], dtype=float)
+            line.set_data(xy[:, 0], xy[:, 1])
+            self.parts.append(line)
+        self.texts = []
+        for side in ("label1", "label2"):
+            for t in ticks:
+                label = getattr(t, side)
+                if not label.get_visible() or not label.get_text():
+                    continue
+                text = Text(*label.get_position(), label.get_text())
+                text.update_from(label)
+                text.set_transform(label.get_transform())
+                text.set_rotation_mode(label.get_rotation_mode())
+                text.set_clip_on(False)
+                self.texts.append(text)
+        self.parts += self.texts
+        self.vertical = vertical
+
+    def set_figure(self, fig: Any) -> None:
+        super().set_figure(fig)
+        for part in self.parts:
+            part.set_figure(fig)
+
+    def draw(self, renderer: Any) -> None:
+        for part in self.parts:
+            part.draw(renderer)
+        self.stale = False
+
+    def get_window_extent(self, renderer: Any = None) -> Any:
+        from matplotlib.transforms import Bbox
+
+        boxes = [t.get_window_extent(renderer) for t in self.texts]
+        return Bbox.union(boxes) if boxes else Bbox([[0, 0], [0, 0]])
+
+
+def _merge_ticks(fig: Figure) -> list[_MergedTicks]:
+    """Merge the ticks that one artist can draw: fixed ones, and unlabelled log minor ones.
+
+    Fixed ticks (``set_xticks``: a grid's cell indices) and the minor ticks of a log axis
+    that carry no label (an axis over more than about a decade) are merged, on axes whose
+    limits the drawing keeps (not ``adjustable="datalim"``), when no tick has a grid line
+    and, for major ticks, the axis has no label or offset text (their places depend on the
+    tick labels). Returns what was merged, for :func:`tight_image` to check after the layout.
+    """
+    from matplotlib.ticker import FixedLocator, LogLocator, NullLocator
+
+    merged = []
     for ax in fig.axes:
-        if ax.get_aspect() != "auto":
+        if ax.get_aspect() != "auto" and ax.get_adjustable() == "datalim":
             continue
         for axis in (ax.xaxis, ax.yaxis):
-            if axis.get_scale() != "log" or isinstance(axis.get_minor_locator(), NullLocator):
+            if not axis.get_visible():
                 continue
-            scale = axis.get_transform()
-            lo, hi = sorted(scale.transform(list(axis.get_view_interval())))
-            locs = [
-                x
-                for x in axis.get_minorticklocs()
-                if lo - 1e-10 * (hi - lo) <= scale.transform(x) <= hi + 1e-10 * (hi - lo)
-            ]
-            if not locs or any(axis.get_minor_formatter().format_ticks(locs)):
-                continue
-            tick = axis.get_minor_ticks(1)[0]
-            if tick.gridline.get_visible():  # minor grid lines: left to matplotlib
-                continue
-            lines = []
-            for mark in (tick.tick1line, tick.tick2line):
-                if not mark.get_visible():
+            for which in ("major", "minor"):
+                locator = axis.get_minor_locator() if which == "minor" else axis.get_major_locator()
+                if isinstance(locator, NullLocator):
                     continue
-                line = Line2D([], [])
-                line.update_from(mark)
-                line.set_transform(mark.get_transform())
-                line.set_clip_on(False)
-                at = mark.get_xdata() if axis is ax.yaxis else mark.get_ydata()
-                fixed = np.full(len(locs), at[0])
-                line.set_data((fixed, locs) if axis is ax.yaxis else (locs, fixed))
-                lines.append(line)
-            axis.set_minor_locator(NullLocator())
-            marks = _Marks(lines)
-            marks.set_zorder(axis.get_zorder() + 1e-6)
-            ax.add_artist(marks)
+                log_minor = which == "minor" and isinstance(locator, LogLocator)
+                if not (isinstance(locator, FixedLocator) or log_minor):
+                    continue
+                m = _MergedTicks(axis, which)
+                if m.ok and log_minor and m.artist.texts:
+                    continue  # a short log axis labels its minor ticks: left as they are
+                if m.ok:
+                    merged.append(m)
+    for m in merged:
+        m.apply()
+    return merged
 
 
 def tight_image(fig: Figure) -> Any:
@@ -292,14 +371,22 @@ def tight_image(fig: Figure) -> Any:
     artist itself lies outside the canvas (so that one drawing cannot show it), it falls back
     to ``savefig``.
 
-    The unlabelled minor ticks of log axes are first merged into one artist per axis
-    (the same pixels, a fraction of the drawing time); the figure is meant to be closed
-    afterwards.
+    Fixed ticks and unlabelled log minor ticks are first merged into one artist per axis
+    (:func:`_merge_ticks`: the same pixels, a fraction of the drawing time), so the figure's
+    ticks and layout engine are changed: it is meant to be closed afterwards.
     """
     import numpy as np
     from PIL import Image
 
-    _merge_minor_ticks(fig)
+    merged = _merge_ticks(fig)
+    engine = fig.get_layout_engine()
+    if merged and engine is not None and type(engine).__name__ != "PlaceHolderLayoutEngine":
+        engine.execute(fig)  # the layout the draw would make, with the merged ticks
+        if all(m.still_valid() for m in merged):
+            fig.set_layout_engine("none")  # keep it: the draw below does not redo it
+        else:  # a locator found other ticks in the room the layout left: matplotlib's own
+            for m in merged:
+                m.undo()
     fig.canvas.draw()
     box = fig.get_tightbbox(fig.canvas.get_renderer())
     pixels = np.asarray(fig.canvas.buffer_rgba())

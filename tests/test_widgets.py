@@ -377,31 +377,72 @@ def _canvas(fig) -> np.ndarray:
 
 
 def _log_figure(minor: bool = True):
-    fig, (ax1, ax2, ax3) = plt.subplots(1, 3, figsize=(9, 3), layout="constrained")
+    from irltools.plotting import plot_grid_values
+
+    fig, (ax1, ax2, ax3, ax4) = plt.subplots(1, 4, figsize=(11, 3), layout="constrained")
     x = np.geomspace(64, 65536, 6)
     ax1.loglog(x, x**1.5, "o-", label=r"$x^{1.5}$")  # minor ticks on both axes, unlabelled
+    ax1.set(xlabel="states", ylabel="operations")
     ax1.legend()
     ax2.semilogy(np.arange(10), np.geomspace(1e-2, 10, 10))
     ax2.tick_params(which="both", right=True, direction="in")  # marks on both sides
+    ax2.set_xticks([0, 3, 9], ["start", "middle", "end"])  # fixed ticks with marks
     ax3.semilogy(np.arange(10), np.geomspace(1, 5, 10))  # under a decade: labelled minor ticks
+    plot_grid_values(np.arange(16.0), 4, ax4, title="a grid")  # fixed cell indices
     if not minor:
         for ax in (ax1, ax2, ax3):
             ax.minorticks_off()
     return fig
 
 
-def test_merged_log_minor_ticks_draw_the_same_pixels():
+def test_merged_ticks_draw_the_same_pixels():
     from matplotlib.ticker import NullLocator
 
-    from irltools.widgets import _merge_minor_ticks
+    from irltools.widgets import _merge_ticks
 
     ref = _canvas(_log_figure())
     fig = _log_figure()
-    _merge_minor_ticks(fig)
-    ax1, ax2, ax3 = fig.axes
-    merged = [isinstance(a.get_minor_locator(), NullLocator) for a in (ax1.xaxis, ax1.yaxis)]
-    assert merged == [True, True] and isinstance(ax2.yaxis.get_minor_locator(), NullLocator)
-    assert not isinstance(ax3.yaxis.get_minor_locator(), NullLocator)  # its labels stay
-    ours = _canvas(fig)
-    np.testing.assert_array_equal(ours, ref)
+    merged = _merge_ticks(fig)
+    ax1, ax2, ax3, ax4 = fig.axes[:4]
+
+    def gone(axis, which="minor"):
+        locator = axis.get_minor_locator() if which == "minor" else axis.get_major_locator()
+        return isinstance(locator, NullLocator)
+
+    assert gone(ax1.xaxis) and gone(ax1.yaxis) and gone(ax2.yaxis)
+    assert not gone(ax1.xaxis, "major")  # log decades: matplotlib's own
+    assert gone(ax2.xaxis, "major") and gone(ax4.xaxis, "major") and gone(ax4.yaxis, "major")
+    assert not gone(ax3.yaxis)  # its minor ticks carry labels: left alone
+    np.testing.assert_array_equal(_canvas(fig), ref)
+    assert all(m.still_valid() for m in merged)
+    fig = _log_figure()
+    for m in _merge_ticks(fig):  # undone: matplotlib's ticks again, the same picture
+        m.undo()
+    assert not gone(fig.axes[0].xaxis) and not gone(fig.axes[3].xaxis, "major")
+    np.testing.assert_array_equal(_canvas(fig), ref)
     assert (ref != _canvas(_log_figure(minor=False))).any()  # the minor ticks are drawn
+
+
+def test_tight_image_of_merged_ticks_is_the_picture_of_matplotlibs_ticks(monkeypatch):
+    from irltools import widgets
+
+    fig = _log_figure()
+    ours = np.asarray(tight_image(fig))
+    assert fig.get_layout_engine().__class__.__name__ == "PlaceHolderLayoutEngine"
+    monkeypatch.setattr(widgets, "_merge_ticks", lambda fig: [])  # matplotlib's own ticks
+    np.testing.assert_array_equal(ours, np.asarray(tight_image(_log_figure())))
+
+
+def test_tight_image_undoes_the_merge_when_the_layout_moves_the_ticks(monkeypatch):
+    from irltools import widgets
+
+    monkeypatch.setattr(widgets, "_merge_ticks", lambda fig: [])
+    ref = np.asarray(tight_image(_log_figure()))
+    monkeypatch.undo()
+    monkeypatch.setattr(widgets._MergedTicks, "still_valid", lambda self: False)
+    fig = _log_figure()
+    ours = np.asarray(tight_image(fig))
+    assert fig.get_layout_engine().__class__.__name__ == "ConstrainedLayoutEngine"
+    assert not [a for ax in fig.axes for a in ax.artists if isinstance(a, widgets._TickArtist)]
+    # matplotlib's ticks, laid out a second time (constrained layout moves by a pixel or two)
+    assert abs(ours.shape[0] - ref.shape[0]) <= 2 and abs(ours.shape[1] - ref.shape[1]) <= 2
