@@ -39,6 +39,7 @@ from matplotlib.axes import Axes
 from matplotlib.collections import LineCollection, PatchCollection
 from matplotlib.colors import ListedColormap, Normalize, TwoSlopeNorm
 from matplotlib.patches import Circle, FancyArrow, Patch
+from matplotlib.ticker import FixedLocator
 
 from irltools.worlds import ACTION_DELTAS
 
@@ -210,8 +211,9 @@ def grid_axes(ax: Axes, size: int, *, lines: bool | None = None) -> Axes:
     ax.set_aspect("equal")
     ax.tick_params(which="both", length=0, pad=2)  # before the ticks exist: fewer updates
     ticks = np.arange(size) if size <= 10 else []
-    ax.set_xticks(ticks)
-    ax.set_yticks(ticks)
+    # = set_xticks(ticks) within these limits, but the Tick objects are made only if drawn
+    ax.xaxis.set_major_locator(FixedLocator(ticks))
+    ax.yaxis.set_major_locator(FixedLocator(ticks))
     for spine in ax.spines.values():
         spine.set_visible(False)
     ax.grid(False)

@@ -234,17 +234,32 @@ class _MergedTicks:
     """
 
     def __init__(self, axis: Any, which: str) -> None:
+        from matplotlib.transforms import _interval_contains_close
+
         self.axis, self.which = axis, which
         minor = which == "minor"
         self.locator = axis.get_minor_locator() if minor else axis.get_major_locator()
         self.raw = self._raw()
-        ticks = [t for t in axis._update_ticks() if (t in axis.minorTicks) == minor]
-        self.ok = bool(ticks) and not any(t.gridline.get_visible() for t in ticks)
+        # the ticks Axis._update_ticks would draw, without building a Tick for each
+        self.ok = axis._tick_group_visible(axis._minor_tick_kw if minor else axis._major_tick_kw)
         self.ok = self.ok and not (not minor and axis.label.get_text())  # its label moves
+        if not self.ok:
+            return
+        locs = axis.get_minorticklocs() if minor else axis.get_majorticklocs()
+        labels = (axis.minor if minor else axis.major).formatter.format_ticks(locs)
+        scale = axis.get_transform()
+        view = scale.transform(sorted(axis.get_view_interval()))
+        shown = [
+            (loc, label)
+            for loc, label in zip(locs, labels, strict=True)
+            if _interval_contains_close(view, scale.transform(loc))
+        ]
+        template = (axis.get_minor_ticks(1) if minor else axis.get_major_ticks(1))[0]
+        self.ok = bool(shown) and not template.gridline.get_visible()
         self.ok = self.ok and not (not minor and axis.offsetText.get_text())
         if not self.ok:
             return
-        self.artist = _TickArtist(ticks, axis is axis.axes.yaxis)
+        self.artist = _TickArtist(template, shown, axis is axis.axes.yaxis)
         self.artist.set_zorder(axis.get_zorder() + 1e-6)  # just after the axis' own
 
     def _raw(self) -> list[float]:
@@ -275,39 +290,40 @@ class _MergedTicks:
 class _TickArtist(Artist):
     """Tick marks and labels copied from ``Tick`` objects, drawn together (see above)."""
 
-    def __init__(self, ticks: list, vertical: bool) -> None:
+    def __init__(self, tick: Any, shown: list[tuple[float, str]], vertical: bool) -> None:
         import numpy as np
         from matplotlib.lines import Line2D
         from matplotlib.text import Text
 
         super().__init__()
         self.set_clip_on(False)  # outside the axes, and counted in their tight box
+        locs = np.array([loc for loc, _ in shown], dtype=float)
         self.parts: list[Any] = []
-        for side in ("tick1line", "tick2line"):
-            marks = [getattr(t, side) for t in ticks]
-            if not marks[0].get_visible() or marks[0].get_markersize() == 0:
+        for mark in (tick.tick1line, tick.tick2line):
+            if not mark.get_visible() or mark.get_markersize() == 0:
                 continue
             line = Line2D([], [])
-            line.update_from(marks[0])
-            line.set_transform(marks[0].get_transform())
+            line.update_from(mark)
+            line.set_transform(mark.get_transform())
             line.set_clip_on(False)
-            xy = np.array([(m.get_xdata()[0], m.get_ydata()[0]) for m in marks], dtype=float)
-            line.set_data(xy[:, 0], xy[:, 1])
+            across = np.full(len(locs), (mark.get_xdata() if vertical else mark.get_ydata())[0])
+            line.set_data((across, locs) if vertical else (locs, across))
             self.parts.append(line)
         self.texts = []
-        for side in ("label1", "label2"):
-            for t in ticks:
-                label = getattr(t, side)
-                if not label.get_visible() or not label.get_text():
+        for label in (tick.label1, tick.label2):
+            if not label.get_visible():
+                continue
+            x, y = label.get_position()
+            for loc, words in shown:
+                if not words:
                     continue
-                text = Text(*label.get_position(), label.get_text())
+                text = Text(x, loc, words) if vertical else Text(loc, y, words)
                 text.update_from(label)
                 text.set_transform(label.get_transform())
                 text.set_rotation_mode(label.get_rotation_mode())
                 text.set_clip_on(False)
                 self.texts.append(text)
         self.parts += self.texts
-        self.vertical = vertical
 
     def set_figure(self, fig: Any) -> None:
         super().set_figure(fig)
