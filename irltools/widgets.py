@@ -394,7 +394,10 @@ def tight_image(fig: Figure) -> Any:
     import numpy as np
     from PIL import Image
 
-    merged = _merge_ticks(fig)
+    try:
+        merged = _merge_ticks(fig)  # uses matplotlib internals (3.11): skipped if they moved
+    except (AttributeError, ImportError, TypeError):
+        merged = []
     engine = fig.get_layout_engine()
     if merged and engine is not None and type(engine).__name__ != "PlaceHolderLayoutEngine":
         engine.execute(fig)  # the layout the draw would make, with the merged ticks
