@@ -242,7 +242,6 @@ class _MergedTicks:
         self.raw = self._raw()
         # the ticks Axis._update_ticks would draw, without building a Tick for each
         self.ok = axis._tick_group_visible(axis._minor_tick_kw if minor else axis._major_tick_kw)
-        self.ok = self.ok and not (not minor and axis.label.get_text())  # its label moves
         if not self.ok:
             return
         locs = axis.get_minorticklocs() if minor else axis.get_majorticklocs()
@@ -261,6 +260,9 @@ class _MergedTicks:
             return
         self.artist = _TickArtist(template, shown, axis is axis.axes.yaxis)
         self.artist.set_zorder(axis.get_zorder() + 1e-6)  # just after the axis' own
+        if self.artist.texts:  # matplotlib places these by the tick labels' boxes
+            on_top = axis is axis.axes.xaxis and template.label2.get_visible()
+            self.ok = not axis.label.get_text() and not on_top  # the axis label, the title
 
     def _raw(self) -> list[float]:
         lo, hi = self.axis.get_view_interval()
@@ -288,7 +290,7 @@ class _MergedTicks:
 
 
 class _TickArtist(Artist):
-    """Tick marks and labels copied from ``Tick`` objects, drawn together (see above)."""
+    """The marks and labels of ticks at ``shown`` places, styled like the template ``tick``."""
 
     def __init__(self, tick: Any, shown: list[tuple[float, str]], vertical: bool) -> None:
         import numpy as np
@@ -347,9 +349,10 @@ def _merge_ticks(fig: Figure) -> list[_MergedTicks]:
 
     Fixed ticks (``set_xticks``: a grid's cell indices) and the minor ticks of a log axis
     that carry no label (an axis over more than about a decade) are merged, on axes whose
-    limits the drawing keeps (not ``adjustable="datalim"``), when no tick has a grid line
-    and, for major ticks, the axis has no label or offset text (their places depend on the
-    tick labels). Returns what was merged, for :func:`tight_image` to check after the layout.
+    limits the drawing keeps (not ``adjustable="datalim"``), when the ticks have no grid
+    lines and, where they carry labels, the axis has no label, offset text or labels on top
+    (matplotlib places those by the tick labels' boxes). Returns what was merged, for
+    :func:`tight_image` to check after the layout.
     """
     from matplotlib.ticker import FixedLocator, LogLocator, NullLocator
 

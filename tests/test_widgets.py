@@ -446,3 +446,22 @@ def test_tight_image_undoes_the_merge_when_the_layout_moves_the_ticks(monkeypatc
     assert not [a for ax in fig.axes for a in ax.artists if isinstance(a, widgets._TickArtist)]
     # matplotlib's ticks, laid out a second time (constrained layout moves by a pixel or two)
     assert abs(ours.shape[0] - ref.shape[0]) <= 2 and abs(ours.shape[1] - ref.shape[1]) <= 2
+
+
+def test_labelled_fixed_ticks_stay_where_matplotlib_places_text_by_them():
+    from matplotlib.ticker import NullLocator
+
+    from irltools.widgets import _merge_ticks
+
+    fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(6, 3), layout="constrained")
+    for ax in (ax1, ax2):
+        ax.plot([0, 1, 2], [0, 1, 4])
+        ax.set_xticks([0, 1, 2], ["a", "b", "c"])
+        ax.set_yticks([0, 2, 4])
+    ax1.set_xlabel("an axis label, placed below the tick labels")
+    ax2.tick_params(labeltop=True)  # the title goes above these
+    ax2.set_title("a title")
+    _merge_ticks(fig)
+    assert not isinstance(ax1.xaxis.get_major_locator(), NullLocator)
+    assert not isinstance(ax2.xaxis.get_major_locator(), NullLocator)
+    assert isinstance(ax1.yaxis.get_major_locator(), NullLocator)  # no label: merged
