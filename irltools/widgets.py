@@ -73,6 +73,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import matplotlib.pyplot as plt
+from matplotlib.artist import Artist
 from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 
@@ -221,6 +222,164 @@ def _as_figure(result: Any, before: set[int]) -> Figure:
     )
 
 
+class _MergedTicks:
+    """The ticks of one axis (major or minor) drawn by one artist instead of ``Tick`` objects.
+
+    Matplotlib builds a ``Tick`` (five artists, each with its transforms, font lookups and
+    text layout) for every tick and updates each of them in every layout pass and draw,
+    about 2 ms per tick and figure: the cell indices of three 6×6 grids or the minor ticks
+    of a log-log plot cost a third of the figure. The merged artist draws copies of the same
+    tick marks (one ``Line2D`` of markers per side) and labels (``Text``), and reports the
+    labels' extent, so that layouts and crops see the same boxes: the same pixels.
+    """
+
+    def __init__(self, axis: Any, which: str) -> None:
+        from matplotlib.transforms import _interval_contains_close
+
+        self.axis, self.which = axis, which
+        minor = which == "minor"
+        self.locator = axis.get_minor_locator() if minor else axis.get_major_locator()
+        self.raw = self._raw()
+        # the ticks Axis._update_ticks would draw, without building a Tick for each
+        self.ok = axis._tick_group_visible(axis._minor_tick_kw if minor else axis._major_tick_kw)
+        if not self.ok:
+            return
+        locs = axis.get_minorticklocs() if minor else axis.get_majorticklocs()
+        labels = (axis.minor if minor else axis.major).formatter.format_ticks(locs)
+        scale = axis.get_transform()
+        view = scale.transform(sorted(axis.get_view_interval()))
+        shown = [
+            (loc, label)
+            for loc, label in zip(locs, labels, strict=True)
+            if _interval_contains_close(view, scale.transform(loc))
+        ]
+        template = (axis.get_minor_ticks(1) if minor else axis.get_major_ticks(1))[0]
+        self.ok = bool(shown) and not template.gridline.get_visible()
+        self.ok = self.ok and not (not minor and axis.offsetText.get_text())
+        if not self.ok:
+            return
+        self.artist = _TickArtist(template, shown, axis is axis.axes.yaxis)
+        self.artist.set_zorder(axis.get_zorder() + 1e-6)  # just after the axis' own
+        if self.artist.texts:  # matplotlib places these by the tick labels' boxes
+            on_top = axis is axis.axes.xaxis and template.label2.get_visible()
+            self.ok = not axis.label.get_text() and not on_top  # the axis label, the title
+
+    def _raw(self) -> list[float]:
+        lo, hi = self.axis.get_view_interval()
+        return list(self.locator.tick_values(lo, hi))
+
+    def apply(self) -> None:
+        from matplotlib.ticker import NullLocator
+
+        setter = (
+            self.axis.set_minor_locator if self.which == "minor" else self.axis.set_major_locator
+        )
+        setter(NullLocator())
+        self.axis.axes.add_artist(self.artist)
+
+    def still_valid(self) -> bool:
+        """Whether the locator still puts the ticks there (a layout may change its room)."""
+        return self._raw() == self.raw
+
+    def undo(self) -> None:
+        setter = (
+            self.axis.set_minor_locator if self.which == "minor" else self.axis.set_major_locator
+        )
+        setter(self.locator)
+        self.artist.remove()
+
+
+class _TickArtist(Artist):
+    """The marks and labels of ticks at ``shown`` places, styled like the template ``tick``."""
+
+    def __init__(self, tick: Any, shown: list[tuple[float, str]], vertical: bool) -> None:
+        import numpy as np
+        from matplotlib.lines import Line2D
+        from matplotlib.text import Text
+
+        super().__init__()
+        self.set_clip_on(False)  # outside the axes, and counted in their tight box
+        locs = np.array([loc for loc, _ in shown], dtype=float)
+        self.parts: list[Any] = []
+        for mark in (tick.tick1line, tick.tick2line):
+            if not mark.get_visible() or mark.get_markersize() == 0:
+                continue
+            line = Line2D([], [])
+            line.update_from(mark)
+            line.set_transform(mark.get_transform())
+            line.set_clip_on(False)
+            across = np.full(len(locs), (mark.get_xdata() if vertical else mark.get_ydata())[0])
+            line.set_data((across, locs) if vertical else (locs, across))
+            self.parts.append(line)
+        self.texts = []
+        for label in (tick.label1, tick.label2):
+            if not label.get_visible():
+                continue
+            x, y = label.get_position()
+            for loc, words in shown:
+                if not words:
+                    continue
+                text = Text(x, loc, words) if vertical else Text(loc, y, words)
+                text.update_from(label)
+                text.set_transform(label.get_transform())
+                text.set_rotation_mode(label.get_rotation_mode())
+                text.set_clip_on(False)
+                self.texts.append(text)
+        self.parts += self.texts
+
+    def set_figure(self, fig: Any) -> None:
+        super().set_figure(fig)
+        for part in self.parts:
+            part.set_figure(fig)
+
+    def draw(self, renderer: Any) -> None:
+        for part in self.parts:
+            part.draw(renderer)
+        self.stale = False
+
+    def get_window_extent(self, renderer: Any = None) -> Any:
+        from matplotlib.transforms import Bbox
+
+        boxes = [t.get_window_extent(renderer) for t in self.texts]
+        return Bbox.union(boxes) if boxes else Bbox([[0, 0], [0, 0]])
+
+
+def _merge_ticks(fig: Figure) -> list[_MergedTicks]:
+    """Merge the ticks that one artist can draw: fixed ones, and unlabelled log minor ones.
+
+    Fixed ticks (``set_xticks``: a grid's cell indices) and the minor ticks of a log axis
+    that carry no label (an axis over more than about a decade) are merged, on axes whose
+    limits the drawing keeps (not ``adjustable="datalim"``), when the ticks have no grid
+    lines and, where they carry labels, the axis has no label, offset text or labels on top
+    (matplotlib places those by the tick labels' boxes). Returns what was merged, for
+    :func:`tight_image` to check after the layout.
+    """
+    from matplotlib.ticker import FixedLocator, LogLocator, NullLocator
+
+    merged = []
+    for ax in fig.axes:
+        if ax.get_aspect() != "auto" and ax.get_adjustable() == "datalim":
+            continue
+        for axis in (ax.xaxis, ax.yaxis):
+            if not axis.get_visible():
+                continue
+            for which in ("major", "minor"):
+                locator = axis.get_minor_locator() if which == "minor" else axis.get_major_locator()
+                if isinstance(locator, NullLocator):
+                    continue
+                log_minor = which == "minor" and isinstance(locator, LogLocator)
+                if not (isinstance(locator, FixedLocator) or log_minor):
+                    continue
+                m = _MergedTicks(axis, which)
+                if m.ok and log_minor and m.artist.texts:
+                    continue  # a short log axis labels its minor ticks: left as they are
+                if m.ok:
+                    merged.append(m)
+    for m in merged:
+        m.apply()
+    return merged
+
+
 def tight_image(fig: Figure) -> Any:
     """The figure drawn once, cropped to its tight bounding box, as an RGBA ``PIL.Image``.
 
@@ -230,10 +389,26 @@ def tight_image(fig: Figure) -> Any:
     background where the margin (``savefig.pad_inches``) reaches past the canvas. Where an
     artist itself lies outside the canvas (so that one drawing cannot show it), it falls back
     to ``savefig``.
+
+    Fixed ticks and unlabelled log minor ticks are first merged into one artist per axis
+    (:func:`_merge_ticks`: the same pixels, a fraction of the drawing time), so the figure's
+    ticks and layout engine are changed: it is meant to be closed afterwards.
     """
     import numpy as np
     from PIL import Image
 
+    try:
+        merged = _merge_ticks(fig)  # uses matplotlib internals (3.11): skipped if they moved
+    except (AttributeError, ImportError, TypeError):
+        merged = []
+    engine = fig.get_layout_engine()
+    if merged and engine is not None and type(engine).__name__ != "PlaceHolderLayoutEngine":
+        engine.execute(fig)  # the layout the draw would make, with the merged ticks
+        if all(m.still_valid() for m in merged):
+            fig.set_layout_engine("none")  # keep it: the draw below does not redo it
+        else:  # a locator found other ticks in the room the layout left: matplotlib's own
+            for m in merged:
+                m.undo()
     fig.canvas.draw()
     box = fig.get_tightbbox(fig.canvas.get_renderer())
     pixels = np.asarray(fig.canvas.buffer_rgba())
