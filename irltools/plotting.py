@@ -1309,12 +1309,12 @@ def plot_adversarial_schematic(axes: Any = None) -> Any:
 # --- chapter 8: EVD against the number of demonstrations (benchmarks/paper_figure.py) ---
 EVD_STYLES = {  # method of benchmarks/paper_figure.py -> (colour, marker, label)
     "linear": (PALETTE[1], "o", "linear MaxEnt"),
-    "deep": (PALETTE[0], "o", "Deep MaxEnt, hold-out recipe"),
+    "deep": ("0.35", "x", "Deep MaxEnt, hold-out recipe"),
     "deep-strong-prior": (PALETTE[2], "s", "Deep MaxEnt, fixed strong prior"),
     "deep-actions": (PALETTE[3], "^", "stop on held-out actions"),
     "deep-actions-refit": (PALETTE[4], "v", "stop on held-out actions, refit on all"),
     "deep-dual-refit": (PALETTE[5], "D", "stop on held-out dual, refit on all"),
-    "deep-weak-prior": ("0.35", "x", "weak prior, 200 steps, no hold-out"),
+    "deep-weak-prior": (PALETTE[0], "o", "Deep MaxEnt (default: weak prior, 200 steps)"),
 }
 
 
