@@ -424,16 +424,21 @@ def check_log_partition_range(
 
 
 def diverged(
-    fit: str, step: str, advice: str, cause: BaseException | None = None
+    fit: str,
+    step: str,
+    advice: str,
+    cause: BaseException | None = None,
+    what: str = "the iterate",
 ) -> FloatingPointError:
     """The error of a fit whose iterate stopped being finite or left the range of float64.
 
     ``cause`` is the :class:`NonFiniteError` that stopped the fit; an :class:`OutOfRangeError`
-    (a finite iterate whose ``log Z`` can overflow) is named as such, with its bound.
+    (a finite iterate whose ``log Z`` can overflow) is named as such, with its bound. ``what``
+    names what stopped being finite (``"the objective"`` when the iterate itself is finite).
     """
     if isinstance(cause, OutOfRangeError):
         return FloatingPointError(
             f"{fit}: the iterate left the range of float64 at {step} (log Z can reach "
             f"T · (max |r| + log A) = {cause.bound:.3g}); {advice}"
         )
-    return FloatingPointError(f"{fit}: the iterate stopped being finite at {step}; {advice}")
+    return FloatingPointError(f"{fit}: {what} stopped being finite at {step}; {advice}")

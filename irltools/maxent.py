@@ -792,7 +792,8 @@ def maxent_irl(
                 if optimizer == "lbfgs"
                 else f"lower lr (lr={lr:g})"
             )
-            raise diverged("maxent_irl", step, advice) from None
+            what = "the objective" if np.all(np.isfinite(weights)) else "the iterate"
+            raise diverged("maxent_irl", step, advice, what=what) from None
         return out
 
     def record(weights: np.ndarray, obj: float, grad: np.ndarray, ferr: float) -> None:

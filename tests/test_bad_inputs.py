@@ -380,7 +380,7 @@ CASES = [
         "irl-diverges",
         lambda: maxent_irl(MC, DEMO, optimizer="sgd", lr=1e305, n_iters=5),
         FloatingPointError,
-        r"maxent_irl: the iterate stopped being finite at iteration 1; lower lr \(lr=1e\+305\)",
+        r"maxent_irl: the objective stopped being finite at iteration 1; lower lr \(lr=1e\+305\)",
     ),
     (
         "irl-lbfgs-stochastic",

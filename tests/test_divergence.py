@@ -66,7 +66,7 @@ def test_an_absurd_finite_lr_fails_naming_the_step_and_lr(fit, lr, n_iters):
     with pytest.raises(FloatingPointError) as info:
         FITS[fit](lr=lr, n_iters=n_iters)
     message = str(info.value)
-    assert message.startswith(f"{fit}: the iterate ")
+    assert message.startswith((f"{fit}: the iterate ", f"{fit}: the objective "))
     assert "step 1" in message or "iteration 1" in message
     assert f"lower lr (lr={lr:g})" in message
 
