@@ -8,6 +8,8 @@ import pytest
 
 torch = pytest.importorskip("torch")
 
+from deep_problems import tiny_mdp  # noqa: E402
+
 from irltools.deep import (  # noqa: E402
     deep_log_likelihood_gradient,
     network_reward,
@@ -18,7 +20,6 @@ from irltools.deep import (  # noqa: E402
 )
 from irltools.demos import Demonstrations, sample_trajectories  # noqa: E402
 from irltools.maxent import start_distribution  # noqa: E402
-from tests.deep_problems import tiny_mdp  # noqa: E402
 
 
 def enumerate_paths(S, A, T):
