@@ -32,9 +32,9 @@ prior (``λ = 10⁻³``), Adam's step size ``10⁻²`` and 200 steps on all demo
 they are best predicted (the causal dual or, with ``criterion="actions"``, the actions'
 log-probability), optionally retraining on all of them for the chosen number of steps
 (``refit=True``). On fresh 16×16 Objectworlds and Binaryworlds (book, chapter 8,
-``sec-deep-stopping``) no early-stopping variant had a lower mean EVD than the plain default
-except by a little with the most demonstrations, and with few they were clearly worse; hence
-the default.
+``sec-deep-stopping``) no early-stopping variant did better than the plain default on average
+by more than about 0.1 in EVD from 16 demonstrations on, and with few demonstrations they were
+clearly worse (by 0.8 or more at 8); hence the default.
 :func:`sampled_deep_maxent_irl` trains the same network on the sampled loss of
 :mod:`irltools.sampling` instead of the passes (its target on stochastic dynamics is the
 trajectory-level model, not the causal one); :func:`trajectory_deep_gradient` is that
