@@ -167,6 +167,22 @@ def exact_step(
     return softmax_actions(Q)
 
 
+def log_values(
+    mdp: TabularMDP, r: np.ndarray, shift: float, z_s: np.ndarray, out: np.ndarray | None
+) -> np.ndarray:
+    """``V_t = r + shift + log z_s`` over blocks of states (``z_s`` is overwritten by its log)."""
+    v_t = np.empty(mdp.n_states) if out is None else out
+
+    def rows(start: int, stop: int) -> None:
+        block, zb = v_t[start:stop], z_s[start:stop]
+        np.add(r[start:stop], shift, out=block)
+        np.log(zb, out=zb)
+        block += zb
+
+    per_state(mdp, rows)
+    return v_t
+
+
 def soft_values(
     mdp: TabularMDP,
     r: np.ndarray,
@@ -197,16 +213,7 @@ def soft_values(
         np.matmul(op, w, out=z_s)
     if z_s.min() < TINY:
         return exact_step(mdp, r, v_next, False)[0]
-    v_t = np.empty(S) if out is None else out
-
-    def log_rows(start: int, stop: int) -> None:  # V_t = r + shift + log Σ_a z
-        block, zb = v_t[start:stop], z_s[start:stop]
-        np.add(r[start:stop], shift, out=block)
-        np.log(zb, out=zb)
-        block += zb
-
-    per_state(mdp, log_rows)
-    return v_t
+    return log_values(mdp, r, shift, z_s, out)
 
 
 SUB_BLOCK = 16384
@@ -254,16 +261,7 @@ def causal_values(
     per_state(mdp, rows)
     if z_s.min() < TINY:
         return exact_step(mdp, r, v_next, True)[0]
-    v_t = np.empty(S) if out is None else out
-
-    def log_rows(start: int, stop: int) -> None:  # V_t = r + shift + log Σ_a z
-        block, zb = v_t[start:stop], z_s[start:stop]
-        np.add(r[start:stop], shift, out=block)
-        np.log(zb, out=zb)
-        block += zb
-
-    per_state(mdp, log_rows)
-    return v_t
+    return log_values(mdp, r, shift, z_s, out)
 
 
 # ------------------------------------------------- the causal step on shared successors
