@@ -7,6 +7,7 @@ import importlib.util
 import os
 from pathlib import Path
 
+import pytest
 from hypothesis import settings
 
 # Property tests draw the same examples on every run (CI must not be flaky); no example
@@ -32,3 +33,18 @@ def pytest_report_header(config):
         else ("SKIPPED")
     )
     return f"browser test: {verdict}, missing " + " and ".join(missing)
+
+
+@pytest.fixture
+def figures_closed_no_show(monkeypatch):
+    """For tests of plotting functions: calling ``plt.show`` fails the test (a plotting
+    function returns its figure and leaves showing it to the caller); every figure is closed
+    afterwards."""
+    import matplotlib.pyplot as plt
+
+    def no_show(*args, **kwargs):
+        raise AssertionError("plotting functions must not call plt.show")
+
+    monkeypatch.setattr(plt, "show", no_show)
+    yield
+    plt.close("all")

@@ -27,15 +27,7 @@ from irltools.plotting import (
 )
 from irltools.worlds import ACTIONS, binaryworld_from_colours, objectworld_from_objects
 
-
-@pytest.fixture(autouse=True)
-def _close_figures(monkeypatch):
-    def no_show(*args, **kwargs):
-        raise AssertionError("plotting functions must not call plt.show")
-
-    monkeypatch.setattr(plt, "show", no_show)
-    yield
-    plt.close("all")
+pytestmark = pytest.mark.usefixtures("figures_closed_no_show")  # tests/conftest.py
 
 
 def arrows_of(ax):
