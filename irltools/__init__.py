@@ -143,7 +143,7 @@ _LAZY = {
         "subplots",
     ),
     "widgets": ("panel", "static"),
-    "envs": ("GymnasiumModel", "from_gymnasium"),
+    "envs": ("GymnasiumModel", "from_gymnasium", "run_episodes"),
     "deep": (
         "DeepMaxEntResult",
         "deep_maxent_irl",

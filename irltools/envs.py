@@ -24,9 +24,10 @@ import numpy as np
 import scipy.sparse as sp
 
 from irltools._validate import check_distribution, check_int
+from irltools.demos import Demonstrations
 from irltools.mdp import TabularMDP
 
-__all__ = ["GymnasiumModel", "from_gymnasium"]
+__all__ = ["GymnasiumModel", "from_gymnasium", "run_episodes"]
 
 SPARSE_ABOVE = 1024
 """Environments with more states than this get sparse transitions unless told otherwise."""
@@ -236,3 +237,77 @@ def from_gymnasium(
         env_id=None if spec is None else spec.id,
         grid_shape=_grid_shape(raw),
     )
+
+
+def run_episodes(
+    env: Any,
+    policy_at: Any,
+    horizon: int,
+    n: int,
+    *,
+    seed: int,
+    rng: np.random.Generator,
+) -> tuple[Demonstrations, np.ndarray]:
+    """Step a Gymnasium environment with a time-indexed policy: ``n`` episodes of ``T`` states.
+
+    The real environment, not a model of it: each episode starts from ``env.reset()`` (the
+    first reset is seeded with ``seed``, so the episodes are reproducible) and at step ``t``
+    draws ``a ~ policy_at(t)[s]`` with ``rng``. An episode that ends early (``terminated`` or
+    ``truncated``) stays in its last state for the remaining steps, as the absorbing terminal
+    states of :func:`from_gymnasium` do, and its actions are still drawn (so the number of
+    draws from ``rng`` does not depend on when episodes end).
+
+    Parameters
+    ----------
+    env : gymnasium.Env
+        With discrete observation and action spaces.
+    policy_at : callable
+        ``policy_at(t)`` is an ``(S, A)`` array of action probabilities, e.g.
+        :meth:`irltools.maxent.BackwardPass.policy_at`.
+    horizon : int
+        ``T``, the states per episode (``T − 1`` actions), at least 1.
+    n : int
+        Number of episodes.
+    seed : int
+        Seed of the first ``env.reset``.
+    rng : numpy.random.Generator
+        Draws the actions.
+
+    Returns
+    -------
+    demos : Demonstrations
+        The ``n`` episodes, ``T`` states each.
+    returns : ndarray, shape (n,)
+        The environment's total reward in each episode (FrozenLake: 1 if the goal was reached).
+    """
+    horizon = check_int(horizon, "horizon", minimum=1)
+    n = check_int(n, "n", minimum=1)
+    seed = check_int(seed, "seed", minimum=0)
+    if not isinstance(rng, np.random.Generator):
+        raise TypeError(f"rng must be a numpy.random.Generator, got {type(rng).__name__}")
+    n_states = int(env.observation_space.n)
+    n_actions = int(env.action_space.n)
+    states = np.empty((n, horizon), dtype=np.int64)
+    actions = np.empty((n, horizon - 1), dtype=np.int64)
+    returns = np.zeros(n)
+    env.reset(seed=seed)
+    for m in range(n):
+        s, _ = env.reset()
+        states[m, 0] = s
+        done = False
+        for t in range(horizon - 1):
+            pi = np.asarray(policy_at(t))
+            if pi.shape != (n_states, n_actions):
+                raise ValueError(
+                    f"policy_at({t}) must have shape (S, A) = ({n_states}, {n_actions}), "
+                    f"got {pi.shape}"
+                )
+            a = int(rng.choice(n_actions, p=pi[s]))
+            actions[m, t] = a
+            if not done:
+                s, reward, terminated, truncated, _ = env.step(a)
+                returns[m] += reward
+                done = terminated or truncated
+            states[m, t + 1] = s
+    demos = Demonstrations(states, actions, n_states=n_states, n_actions=n_actions)
+    return demos, returns
