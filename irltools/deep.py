@@ -335,8 +335,8 @@ def _validation_split(
         raise ValueError(f"validation must be a fraction in [0, 1), got {validation!r}")
     if isinstance(patience, bool) or not isinstance(patience, (int, np.integer)) or patience < 1:
         raise ValueError(f"patience must be a positive integer, got {patience!r}")
-    if rng is not None and not isinstance(rng, np.random.Generator):
-        raise TypeError(f"rng must be a numpy.random.Generator, got {type(rng).__name__}")
+    if rng is not None:
+        rng = check_rng(rng)
     M = demos.states.shape[0]
     if validation == 0 or M < 2:
         return np.zeros(0, dtype=np.int64), 0
@@ -885,8 +885,7 @@ def sampled_deep_gradient(
     """
     torch = _torch()
     T = _check_demos(mdp, demos, None)
-    if not isinstance(rng, np.random.Generator):
-        raise TypeError(f"rng must be a numpy.random.Generator, got {type(rng).__name__}")
+    rng = check_rng(rng)
     proposal = _check_proposal(mdp, proposal)
     n_samples = _check_n_samples(n_samples)
     X = _as_tensor(mdp.features if features is None else features)

@@ -23,7 +23,7 @@ from typing import Any
 import numpy as np
 import scipy.sparse as sp
 
-from irltools._validate import check_distribution, check_int
+from irltools._validate import check_distribution, check_int, check_rng
 from irltools.demos import Demonstrations
 from irltools.mdp import TabularMDP
 
@@ -283,8 +283,7 @@ def run_episodes(
     horizon = check_int(horizon, "horizon", minimum=1)
     n = check_int(n, "n", minimum=1)
     seed = check_int(seed, "seed", minimum=0)
-    if not isinstance(rng, np.random.Generator):
-        raise TypeError(f"rng must be a numpy.random.Generator, got {type(rng).__name__}")
+    rng = check_rng(rng)
     n_states = int(env.observation_space.n)
     n_actions = int(env.action_space.n)
     states = np.empty((n, horizon), dtype=np.int64)

@@ -14,7 +14,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 import scipy.sparse as sp
 
-from irltools._validate import as_array, float_array
+from irltools._validate import as_array, check_rng, float_array
 from irltools.mdp import TabularMDP
 
 __all__ = [
@@ -606,8 +606,7 @@ def objectworld(
             f"n_objects must be an integer between n_colours={n_colours} (one object per colour) "
             f"and size²={size * size}, got {n_objects!r}"
         )
-    if not isinstance(rng, np.random.Generator):
-        raise TypeError(f"rng must be a numpy.random.Generator, got {type(rng).__name__}")
+    rng = check_rng(rng)
     max_tries = _check_count(max_tries, "max_tries")
     cells = rng.choice(size * size, size=n_objects, replace=False)
     positions = np.stack(np.divmod(cells, size), axis=1)
@@ -731,8 +730,7 @@ def binaryworld(
     (25, 9)
     """
     size = _check_size(size)
-    if not isinstance(rng, np.random.Generator):
-        raise TypeError(f"rng must be a numpy.random.Generator, got {type(rng).__name__}")
+    rng = check_rng(rng)
     colours = rng.integers(0, 2, size=(size, size))
     return binaryworld_from_colours(colours, slip=slip, sparse=sparse, slip_mode=slip_mode)
 
