@@ -163,10 +163,7 @@ def reward_network(
     49
     """
     torch = _torch()
-    if isinstance(n_features, bool) or not isinstance(n_features, (int, np.integer)):
-        raise TypeError(f"n_features must be an integer, got {n_features!r}")
-    if n_features < 1:
-        raise ValueError(f"n_features must be positive, got {n_features}")
+    n_features = check_int(n_features, "n_features", minimum=1)
     sizes = _check_hidden(hidden)
     if activation not in ACTIVATIONS:
         raise ValueError(f"activation must be one of {ACTIVATIONS}, got {activation!r}")
@@ -333,8 +330,7 @@ def _validation_split(
         raise TypeError(f"validation must be a fraction in [0, 1), got {validation!r}")
     if not 0 <= validation < 1:
         raise ValueError(f"validation must be a fraction in [0, 1), got {validation!r}")
-    if isinstance(patience, bool) or not isinstance(patience, (int, np.integer)) or patience < 1:
-        raise ValueError(f"patience must be a positive integer, got {patience!r}")
+    patience = check_int(patience, "patience", minimum=1)
     if rng is not None:
         rng = check_rng(rng)
     M = demos.states.shape[0]
@@ -838,11 +834,7 @@ def _check_proposal(mdp: TabularMDP, proposal: Any) -> Any:
 
 
 def _check_n_samples(n_samples: Any) -> int:
-    if isinstance(n_samples, bool) or not isinstance(n_samples, (int, np.integer)):
-        raise TypeError(f"n_samples must be a positive integer, got {n_samples!r}")
-    if n_samples < 1:
-        raise ValueError(f"n_samples must be a positive integer, got {n_samples!r}")
-    return int(n_samples)
+    return check_int(n_samples, "n_samples", minimum=1)
 
 
 def sampled_deep_gradient(
